@@ -1,0 +1,459 @@
+"""Physics of the isolated structure-equipment system (Vibration and Shock Handbook, 2005, sec. 22.3).
+
+Standard library only: this module runs inside the FMU, in whatever CPython the host embeds
+(numpy inside an FMU can crash a C host when the interpreter unloads). The host-side package
+``isofmu`` imports the same module, so the parameter table, the matrices and the discretisation
+exist once.
+
+Model (eq. 22.11), displacements relative to the ground, x = (x_e, x_s, x_b):
+
+    M x'' + C x' + K x = -M r a_g,   r = (1, 1, 1)
+
+State z = (x_e, x_s, x_b, v_e, v_s, v_b); a co-simulation master holds the ground acceleration
+a_g constant over each communication step, so one step is the affine map z' = Phi z + Gamma a_g.
+Both integrators reduce to such a map:
+
+* exact: [[Phi, Gamma], [0, 1]] = expm(h [[A, B], [0, 0]]) (scaling and squaring, Taylor core);
+* Newmark-beta: the average-acceleration recurrence (gamma = 1/2, beta = 1/4 by default), with
+  the acceleration at the start of every step taken from equilibrium with the held input, which
+  makes the recurrence an affine map of (z, a_g) as well.
+
+The fixed-base variant (eq. 22.14) keeps the six-entry state with x_b = v_b = 0 identically.
+"""
+
+import math
+
+# ----------------------------------------------------------------------------------------------
+# Interface tables: the names are the FMU's public contract (the slave registers them in order).
+# ----------------------------------------------------------------------------------------------
+
+#: Physical parameters of Table 22.2 (SI): name -> (default, unit, description).
+PHYSICAL_PARAMETERS = (
+    ("equipment.mass", 3000.0, "kg", "m_e: mass of the equipment (Table 22.2)"),
+    ("equipment.stiffness", 8.258e6, "N/m", "k_e: stiffness of the equipment mounting"),
+    ("equipment.damping", 1.574e4, "N.s/m", "c_e: damping of the equipment mounting"),
+    ("structure.mass", 300000.0, "kg", "m_s: mass of the superstructure"),
+    ("structure.stiffness", 3.3030e7, "N/m", "k_s: lateral stiffness of the superstructure"),
+    ("structure.damping", 3.1479e5, "N.s/m", "c_s: damping of the superstructure"),
+    ("base.mass", 100000.0, "kg", "m_b: mass of the base mat"),
+    ("bearing.stiffness", 2.546e6, "N/m", "k_b: lateral stiffness of the elastomeric bearings"),
+    ("bearing.damping", 5.046e4, "N.s/m", "c_b: damping of the elastomeric bearings"),
+)
+
+MASSES = ("equipment.mass", "structure.mass", "base.mass")
+
+#: Numerical-method parameters: name -> (default, description).
+EXACT, NEWMARK = 1, 2
+INTEGRATORS = {EXACT: "exact", NEWMARK: "newmark"}
+DEFAULTS = {name: default for name, default, _, _ in PHYSICAL_PARAMETERS}
+DEFAULTS.update(fixed_base=False, integrator=EXACT, newmark_gamma=0.5, newmark_beta=0.25,
+                substeps=1)
+
+#: Outputs in the order the stepper writes them: name, unit, description.
+OUTPUTS = (
+    ("equipment.displacement", "m", "x_e: equipment displacement relative to the ground"),
+    ("structure.displacement", "m", "x_s: superstructure displacement relative to the ground"),
+    ("base.displacement", "m", "x_b: base-mat displacement relative to the ground (0 if fixed base)"),
+    ("equipment.velocity", "m/s", "v_e: equipment velocity relative to the ground"),
+    ("structure.velocity", "m/s", "v_s: superstructure velocity relative to the ground"),
+    ("base.velocity", "m/s", "v_b: base-mat velocity relative to the ground (0 if fixed base)"),
+    ("equipment.acceleration", "m/s2",
+     "a_e = x_e'' + a_g: absolute equipment acceleration, -(M^-1 (C v + K x))_e"),
+    ("structure.acceleration", "m/s2",
+     "a_s = x_s'' + a_g: absolute superstructure acceleration"),
+    ("base.acceleration", "m/s2",
+     "a_b = x_b'' + a_g: absolute base acceleration (fixed base: the ground acceleration held "
+     "over the step just completed)"),
+    ("structure.base_shear", "N",
+     "V = k_s (x_s - x_b) + c_s (v_s - v_b) = -(m_s a_s + m_e a_e): force between "
+     "superstructure and base mat"),
+    ("bearing.force", "N",
+     "F_b = k_b x_b + c_b v_b: force of the bearings into the foundation (0 if fixed base)"),
+    ("equipment.peak_acceleration", "m/s2",
+     "max |a_e| over every communication point and internal substep so far"),
+    ("structure.peak_acceleration", "m/s2",
+     "max |a_s| over every communication point and internal substep so far"),
+    ("base.peak_acceleration", "m/s2",
+     "max |a_b| over every communication point and internal substep so far"),
+    ("base.peak_displacement", "m",
+     "max |x_b| over every communication point and internal substep so far"),
+)
+N_OUTPUTS = len(OUTPUTS)
+N_STATE = 6
+
+#: Calculated parameters: name, unit, description, parameters they depend on.
+_ALL_MASS_STIFF = ("equipment.mass", "equipment.stiffness", "structure.mass",
+                   "structure.stiffness", "base.mass", "bearing.stiffness")
+CALCULATED = (
+    ("natural_frequency[1]", "rad/s", "omega_1: lowest undamped natural frequency, "
+     "K phi = omega^2 M phi (eq. 22.12)", _ALL_MASS_STIFF + ("fixed_base",)),
+    ("natural_frequency[2]", "rad/s", "omega_2: second undamped natural frequency",
+     _ALL_MASS_STIFF + ("fixed_base",)),
+    ("natural_frequency[3]", "rad/s",
+     "omega_3: third undamped natural frequency (0 if fixed base: 2 degrees of freedom)",
+     _ALL_MASS_STIFF + ("fixed_base",)),
+    ("isolation_frequency_estimate", "rad/s",
+     "sqrt(k_b / (m_e + m_s + m_b)): rigid-superstructure estimate of omega_1 (eq. 22.13)",
+     ("equipment.mass", "structure.mass", "base.mass", "bearing.stiffness")),
+    ("equipment.frequency", "rad/s", "omega_e = sqrt(k_e / m_e)",
+     ("equipment.mass", "equipment.stiffness")),
+    ("structure.frequency", "rad/s", "omega_s = sqrt(k_s / m_s)",
+     ("structure.mass", "structure.stiffness")),
+    ("bearing.frequency", "rad/s", "omega_b = sqrt(k_b / m_b)",
+     ("base.mass", "bearing.stiffness")),
+    ("critical_frequency_ratio", "1",
+     "sqrt((k_b/k_s) / (2 (1 + (m_b + m_e)/m_s))): largest omega_e/omega_s that keeps "
+     "|1 - f_e^2| >= 1 at the isolated fundamental frequency (design guideline, eq. 22.26)",
+     ("equipment.mass", "structure.mass", "structure.stiffness", "base.mass",
+      "bearing.stiffness")),
+    ("equipment_frequency_ratio", "1", "omega_e / omega_s",
+     ("equipment.mass", "equipment.stiffness", "structure.mass", "structure.stiffness")),
+)
+
+
+class ParameterError(ValueError):
+    """A parameter value the model cannot run with; the message names parameter and value."""
+
+    def __init__(self, name, value, requirement):
+        super().__init__(f"parameter {name} = {value!r} is invalid: it must be {requirement}")
+        self.name = name
+        self.value = value
+
+
+def _finite(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def validate(p):
+    """Raise ParameterError for the first parameter the model cannot run with."""
+    for name, _, _, _ in PHYSICAL_PARAMETERS:
+        x = p[name]
+        if not _finite(x):
+            raise ParameterError(name, x, "a finite number")
+        if name in MASSES:
+            if x <= 0.0:
+                raise ParameterError(name, x, "positive")
+        elif x < 0.0:
+            raise ParameterError(name, x, "non-negative")
+    if p["integrator"] not in INTEGRATORS:
+        raise ParameterError("integrator", p["integrator"], "1 (exact) or 2 (Newmark-beta)")
+    if isinstance(p["substeps"], bool) or not isinstance(p["substeps"], int) or p["substeps"] < 1:
+        raise ParameterError("substeps", p["substeps"], "an integer >= 1")
+    g, b = p["newmark_gamma"], p["newmark_beta"]
+    if not _finite(g):
+        raise ParameterError("newmark_gamma", g, "a finite number")
+    if not _finite(b):
+        raise ParameterError("newmark_beta", b, "a finite number")
+    if p["integrator"] == NEWMARK:
+        if g < 0.5:
+            raise ParameterError("newmark_gamma", g, ">= 1/2 (unconditional stability: "
+                                 "2 beta >= gamma >= 1/2)")
+        if 2.0 * b < g:
+            raise ParameterError("newmark_beta", b, f">= gamma/2 = {g / 2!r} (unconditional "
+                                 "stability: 2 beta >= gamma >= 1/2)")
+
+
+# ----------------------------------------------------------------------------------------------
+# Matrices (eq. 22.11; fixed base eq. 22.14)
+# ----------------------------------------------------------------------------------------------
+
+def _chain(k_e, k_s, k_b, fixed_base):
+    """Stiffness (or damping) matrix of the three-mass chain; the base row is dropped if fixed."""
+    if fixed_base:
+        return [[k_e, -k_e], [-k_e, k_s + k_e]]
+    return [[k_e, -k_e, 0.0], [-k_e, k_s + k_e, -k_s], [0.0, -k_s, k_s + k_b]]
+
+
+def matrices(p):
+    """(M diagonal as a list, K, C) in DoF order (e, s[, b]); 2 DoF for a fixed base."""
+    fb = bool(p["fixed_base"])
+    m = [p["equipment.mass"], p["structure.mass"]] + ([] if fb else [p["base.mass"]])
+    k = _chain(p["equipment.stiffness"], p["structure.stiffness"], p["bearing.stiffness"], fb)
+    c = _chain(p["equipment.damping"], p["structure.damping"], p["bearing.damping"], fb)
+    return m, k, c
+
+
+def _eigvals_symmetric(a):
+    """Eigenvalues (ascending) of a small symmetric matrix by cyclic Jacobi rotations."""
+    n = len(a)
+    a = [row[:] for row in a]
+    for _ in range(100):
+        off = sum(a[i][j] ** 2 for i in range(n) for j in range(n) if i != j)
+        scale = sum(a[i][i] ** 2 for i in range(n)) or 1.0
+        if off <= 1e-32 * scale:
+            break
+        for p_ in range(n - 1):
+            for q in range(p_ + 1, n):
+                if a[p_][q] == 0.0:
+                    continue
+                theta = (a[q][q] - a[p_][p_]) / (2.0 * a[p_][q])
+                t = math.copysign(1.0, theta) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for r in range(n):  # columns p, q
+                    arp, arq = a[r][p_], a[r][q]
+                    a[r][p_], a[r][q] = c * arp - s * arq, s * arp + c * arq
+                for r in range(n):  # rows p, q
+                    apr, aqr = a[p_][r], a[q][r]
+                    a[p_][r], a[q][r] = c * apr - s * aqr, s * apr + c * aqr
+    return sorted(a[i][i] for i in range(n))
+
+
+def natural_frequencies(p):
+    """Undamped natural frequencies (rad/s, ascending) of K phi = w^2 M phi (eq. 22.12).
+
+    Three values; a fixed base has two and reports 0 for the third.
+    """
+    m, k, _ = matrices(p)
+    inv_sqrt = [1.0 / math.sqrt(mi) for mi in m]
+    sym = [[k[i][j] * inv_sqrt[i] * inv_sqrt[j] for j in range(len(m))] for i in range(len(m))]
+    w = [math.sqrt(max(lam, 0.0)) for lam in _eigvals_symmetric(sym)]
+    return w + [0.0] * (3 - len(w))
+
+
+def calculated_parameters(p):
+    """Values of CALCULATED, in its order."""
+    m_e, m_s, m_b = p["equipment.mass"], p["structure.mass"], p["base.mass"]
+    k_e, k_s, k_b = p["equipment.stiffness"], p["structure.stiffness"], p["bearing.stiffness"]
+    w_e, w_s, w_b = math.sqrt(k_e / m_e), math.sqrt(k_s / m_s), math.sqrt(k_b / m_b)
+    critical = (math.sqrt((k_b / k_s) / (2.0 * (1.0 + (m_b + m_e) / m_s)))  # eq. 22.26
+                if k_s > 0.0 else math.inf)
+    ratio = w_e / w_s if w_s > 0.0 else math.inf
+    return natural_frequencies(p) + [
+        math.sqrt(k_b / (m_e + m_s + m_b)),  # eq. 22.13
+        w_e, w_s, w_b, critical, ratio]
+
+
+# ----------------------------------------------------------------------------------------------
+# Small dense linear algebra (lists of lists)
+# ----------------------------------------------------------------------------------------------
+
+def _matmul(a, b):
+    bt = list(zip(*b))
+    return [[math.fsum(x * y for x, y in zip(row, col)) for col in bt] for row in a]
+
+
+def _solve(a, b):
+    """Solve a X = b (b a matrix) by Gaussian elimination with partial pivoting."""
+    n = len(a)
+    aug = [list(a[i]) + list(b[i]) for i in range(n)]
+    for c in range(n):
+        piv = max(range(c, n), key=lambda r: abs(aug[r][c]))
+        if aug[piv][c] == 0.0:
+            raise ZeroDivisionError("singular matrix")
+        aug[c], aug[piv] = aug[piv], aug[c]
+        for r in range(n):
+            if r != c and aug[r][c] != 0.0:
+                f = aug[r][c] / aug[c][c]
+                aug[r] = [x - f * y for x, y in zip(aug[r], aug[c])]
+    return [[x / aug[i][i] for x in aug[i][n:]] for i in range(n)]
+
+
+def expm(a):
+    """Matrix exponential by scaling and squaring with a Taylor core (|A/2^s| <= 1/2).
+
+    The truncated series of degree 20 leaves an error below 1e-25 relative at that norm.
+    """
+    n = len(a)
+    norm = max(sum(abs(x) for x in row) for row in a)
+    s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
+    scale = 0.5 ** s
+    a = [[x * scale for x in row] for row in a]
+    result = [[float(i == j) for j in range(n)] for i in range(n)]
+    term = [row[:] for row in result]
+    for k in range(1, 21):
+        term = [[x / k for x in row] for row in _matmul(term, a)]
+        result = [[x + y for x, y in zip(r1, r2)] for r1, r2 in zip(result, term)]
+        if max(abs(x) for row in term for x in row) < 1e-18:
+            break
+    for _ in range(s):
+        result = _matmul(result, result)
+    return result
+
+
+# ----------------------------------------------------------------------------------------------
+# Discretisation: one (sub)step of length h under a held ground acceleration -> (Phi, Gamma)
+# ----------------------------------------------------------------------------------------------
+
+def _state_space(p):
+    """(A, B) of z' = A z + B a_g on the six-entry state; fixed base: rows/cols of b are zero."""
+    m, k, c = matrices(p)
+    n = len(m)
+    a = [[0.0] * N_STATE for _ in range(N_STATE)]
+    b = [0.0] * N_STATE
+    for i in range(n):
+        a[i][3 + i] = 1.0
+        for j in range(n):
+            a[3 + i][j] = -k[i][j] / m[i]
+            a[3 + i][3 + j] = -c[i][j] / m[i]
+        b[3 + i] = -1.0
+    return a, b
+
+
+def exact_map(p, h):
+    """Exact affine map over h for a held input: expm of the augmented matrix."""
+    a, b = _state_space(p)
+    aug = [[x * h for x in row] + [bi * h] for row, bi in zip(a, b)] + [[0.0] * (N_STATE + 1)]
+    e = expm(aug)
+    return [row[:N_STATE] for row in e[:N_STATE]], [row[N_STATE] for row in e[:N_STATE]]
+
+
+def newmark_map(p, h):
+    """Affine map of one Newmark-beta step of length h with a held input.
+
+    Per step: a_n = M^-1 (f - C v_n - K x_n) with f = -M r a_g (equilibrium with the newly set
+    input), then (M + gamma h C + beta h^2 K) a_{n+1} = f - C v~ - K x~ with the predictors
+    x~ = x_n + h v_n + (1/2 - beta) h^2 a_n, v~ = v_n + (1 - gamma) h a_n.
+    """
+    m, k, c = matrices(p)
+    n = len(m)
+    g, be = p["newmark_gamma"], p["newmark_beta"]
+    s = [[(m[i] if i == j else 0.0) + g * h * c[i][j] + be * h * h * k[i][j] for j in range(n)]
+         for i in range(n)]
+    s_inv = _solve(s, [[float(i == j) for j in range(n)] for i in range(n)])
+
+    def step(x, v, ag):
+        f = [-m[i] * ag for i in range(n)]
+        a0 = [(f[i] - sum(c[i][j] * v[j] + k[i][j] * x[j] for j in range(n))) / m[i]
+              for i in range(n)]
+        xp = [x[i] + h * v[i] + (0.5 - be) * h * h * a0[i] for i in range(n)]
+        vp = [v[i] + (1.0 - g) * h * a0[i] for i in range(n)]
+        rhs = [f[i] - sum(c[i][j] * vp[j] + k[i][j] * xp[j] for j in range(n)) for i in range(n)]
+        a1 = [sum(s_inv[i][j] * rhs[j] for j in range(n)) for i in range(n)]
+        return ([xp[i] + be * h * h * a1[i] for i in range(n)],
+                [vp[i] + g * h * a1[i] for i in range(n)])
+
+    def embed(x, v):  # DoF vectors -> six-entry state (base entries 0 when fixed)
+        pad = [0.0] * (3 - n)
+        return x + pad + v + pad
+
+    cols = []
+    for j in range(2 * n):
+        unit = [0.0] * (2 * n)
+        unit[j] = 1.0
+        cols.append(embed(*step(unit[:n], unit[n:], 0.0)))
+    gamma = embed(*step([0.0] * n, [0.0] * n, 1.0))
+    phi = [[0.0] * N_STATE for _ in range(N_STATE)]
+    idx = list(range(n)) + [3 + i for i in range(n)]
+    for jj, col in zip(idx, cols):
+        for i in range(N_STATE):
+            phi[i][jj] = col[i]
+    return phi, gamma
+
+
+def output_rows(p):
+    """Rows y = Y z + D a_g_held for accelerations (e, s, b), base shear and bearing force."""
+    m, k, c = matrices(p)
+    n = len(m)
+    rows = []
+    for i in range(3):
+        row = [0.0] * N_STATE
+        if i < n:
+            for j in range(n):
+                row[j] = -k[i][j] / m[i]
+                row[3 + j] = -c[i][j] / m[i]
+        rows.append(row)
+    k_s, c_s = p["structure.stiffness"], p["structure.damping"]
+    shear = [0.0, k_s, -k_s, 0.0, c_s, -c_s]
+    bearing = [0.0, 0.0, p["bearing.stiffness"], 0.0, 0.0, p["bearing.damping"]]
+    if p["fixed_base"]:
+        shear[2] = shear[5] = 0.0
+        bearing = [0.0] * N_STATE
+    rows += [shear, bearing]
+    direct = [0.0, 0.0, 1.0 if p["fixed_base"] else 0.0, 0.0, 0.0]
+    return rows, direct
+
+
+def substep_map(p, h):
+    """(Phi, Gamma) of one internal substep for a communication step h."""
+    hs = h / p["substeps"]
+    return exact_map(p, hs) if p["integrator"] == EXACT else newmark_map(p, hs)
+
+
+# ----------------------------------------------------------------------------------------------
+# The stepper: straight-line arithmetic on closure constants (do_step runs millions of times)
+# ----------------------------------------------------------------------------------------------
+
+def make_stepper(phi, gamma, rows, direct, substeps):
+    """Return step(buf, off, ag) advancing the outputs stored at buf[off:off+N_OUTPUTS].
+
+    buf[off:off+6] is the state (x_e, x_s, x_b, v_e, v_s, v_b); the step writes all outputs,
+    updating the running peaks at every substep. Coefficients live in closure cells so the
+    hot path does no indexing, no loops over matrices and no work that depends only on h.
+    """
+    (p00, p01, p02, p03, p04, p05), (p10, p11, p12, p13, p14, p15), \
+        (p20, p21, p22, p23, p24, p25), (p30, p31, p32, p33, p34, p35), \
+        (p40, p41, p42, p43, p44, p45), (p50, p51, p52, p53, p54, p55) = phi
+    g0, g1, g2, g3, g4, g5 = gamma
+    (e0, e1, e2, e3, e4, e5), (s0, s1, s2, s3, s4, s5), (b0, b1, b2, b3, b4, b5), \
+        (v0, v1, v2, v3, v4, v5), (f0, f1, f2, f3, f4, f5) = rows
+    db = direct[2]
+    n_sub = range(substeps)
+    end = N_OUTPUTS
+
+    def step(buf, off, ag):
+        xe, xs, xb, ve, vs, vb = buf[off:off + 6]
+        pe, ps, pb, pd = buf[off + 11:off + end]
+        for _ in n_sub:
+            xe, xs, xb, ve, vs, vb = (
+                p00 * xe + p01 * xs + p02 * xb + p03 * ve + p04 * vs + p05 * vb + g0 * ag,
+                p10 * xe + p11 * xs + p12 * xb + p13 * ve + p14 * vs + p15 * vb + g1 * ag,
+                p20 * xe + p21 * xs + p22 * xb + p23 * ve + p24 * vs + p25 * vb + g2 * ag,
+                p30 * xe + p31 * xs + p32 * xb + p33 * ve + p34 * vs + p35 * vb + g3 * ag,
+                p40 * xe + p41 * xs + p42 * xb + p43 * ve + p44 * vs + p45 * vb + g4 * ag,
+                p50 * xe + p51 * xs + p52 * xb + p53 * ve + p54 * vs + p55 * vb + g5 * ag)
+            ae = e0 * xe + e1 * xs + e2 * xb + e3 * ve + e4 * vs + e5 * vb
+            as_ = s0 * xe + s1 * xs + s2 * xb + s3 * ve + s4 * vs + s5 * vb
+            ab = b0 * xe + b1 * xs + b2 * xb + b3 * ve + b4 * vs + b5 * vb + db * ag
+            if ae > pe or -ae > pe:
+                pe = ae if ae > 0.0 else -ae
+            if as_ > ps or -as_ > ps:
+                ps = as_ if as_ > 0.0 else -as_
+            if ab > pb or -ab > pb:
+                pb = ab if ab > 0.0 else -ab
+            if xb > pd or -xb > pd:
+                pd = xb if xb > 0.0 else -xb
+        buf[off:off + end] = (
+            xe, xs, xb, ve, vs, vb, ae, as_, ab,
+            v0 * xe + v1 * xs + v2 * xb + v3 * ve + v4 * vs + v5 * vb,
+            f0 * xe + f1 * xs + f2 * xb + f3 * ve + f4 * vs + f5 * vb,
+            pe, ps, pb, pd)
+
+    return step
+
+
+class Kernel:
+    """A validated parameter set with its discretisations cached per communication step size.
+
+    Step sizes are compared with a relative tolerance (fmpy's steps jitter in the last bits:
+    (n+1)h - nh), so a jittered step reuses the map of its nominal size.
+    """
+
+    RTOL_STEP = 1e-9
+    CACHE_SIZE = 8
+
+    def __init__(self, params):
+        p = dict(DEFAULTS)
+        p.update(params)
+        validate(p)
+        self.params = p
+        self._rows, self._direct = output_rows(p)
+        self._cache = []  # [(h, stepper)], most recent first
+        self.h = None
+        self.step = None
+
+    def stepper(self, h):
+        """Make h the current step size and return its stepper (cached)."""
+        for i, (hc, st) in enumerate(self._cache):
+            if abs(h - hc) <= self.RTOL_STEP * hc:
+                if i:
+                    self._cache.insert(0, self._cache.pop(i))
+                break
+        else:
+            phi, gamma = substep_map(self.params, h)
+            st = make_stepper(phi, gamma, self._rows, self._direct, self.params["substeps"])
+            hc = h
+            self._cache.insert(0, (hc, st))
+            del self._cache[self.CACHE_SIZE:]
+        self.h, self.step = hc, st
+        return st
