@@ -17,11 +17,11 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-import isofmu_kernel as kernel
+from isofmu import kernel
 
 ROOT = Path(__file__).resolve().parents[1]
 FMU_SRC = ROOT / "fmu_src"
-SOURCES = ("isofmu_slave.py", "isofmu_kernel.py")
+SOURCES = ("isofmu_slave.py", "isofmu_fmi.py", "isofmu_kernel.py")
 MODEL_NAME = "IsolatedStructureEquipment"
 DEFAULT_FMU = ROOT / "dist" / f"{MODEL_NAME}.fmu"
 GUID_NAMESPACE = uuid.UUID("5b0e6a4e-3c1f-4d0b-9a51-0d1f6c2a7e10")
@@ -200,7 +200,7 @@ def build(dest=DEFAULT_FMU, validate=True):
         for name in SOURCES:
             shutil.copy2(FMU_SRC / name, stage / name)
         raw = FmuBuilder.build_FMU(stage / "isofmu_slave.py", dest=tmp / "raw",
-                                   project_files=[stage / "isofmu_kernel.py"],
+                                   project_files=[stage / n for n in SOURCES[1:]],
                                    needsExecutionTool=False, canGetAndSetFMUstate=True,
                                    canSerializeFMUstate=True)
         with zipfile.ZipFile(raw) as zin:

@@ -1,0 +1,197 @@
+"""Ground-motion record readers: our CSV layout, PEER NGA ``.AT2`` files and a bare column.
+
+Every reader returns a ``Record`` in SI units (m/s2) on a uniform time grid starting at the
+first sample, or raises ``RecordError`` whose message names the file and the line.
+"""
+
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+G = 9.80665  # m/s2 per g (standard gravity)
+UNITS = {"m/s2": 1.0, "g": G, "cm/s2": 0.01, "gal": 0.01}
+CSV_HEADER = "time_s,accel_m_s2"
+_DT_RTOL = 1e-6  # a sample interval may differ from the first by this much (print rounding)
+
+
+class RecordError(ValueError):
+    """A record file that cannot be read; the message is 'file:line: what is wrong'."""
+
+    def __init__(self, path, line, message):
+        where = f"{path}:{line}" if line else f"{path}"
+        super().__init__(f"{where}: {message}")
+
+
+@dataclass
+class Record:
+    time: np.ndarray      # s, uniform, starting at time[0]
+    accel: np.ndarray     # m/s2
+    dt: float
+    source: str
+    units: str = "m/s2"   # units of the file
+    description: str = ""
+    scale: float = 1.0    # factor applied to the file's values (after unit conversion)
+    notes: list = field(default_factory=list)
+
+    @property
+    def duration(self):
+        return float(self.time[-1] - self.time[0])
+
+    @property
+    def pga(self):
+        return float(np.max(np.abs(self.accel)))
+
+    def scaled(self, factor):
+        return Record(self.time, self.accel * factor, self.dt, self.source, self.units,
+                      self.description, self.scale * factor, list(self.notes))
+
+    def window(self, start=None, end=None):
+        """The samples with start <= t <= end, time re-based to start at 0."""
+        t0 = self.time[0] if start is None else start
+        t1 = self.time[-1] if end is None else end
+        keep = (self.time >= t0 - 1e-9 * self.dt) & (self.time <= t1 + 1e-9 * self.dt)
+        if keep.sum() < 2:
+            raise RecordError(self.source, 0, f"time window [{t0}, {t1}] s holds fewer than "
+                              "two samples")
+        t = self.time[keep]
+        return Record(t - t[0], self.accel[keep], self.dt, self.source, self.units,
+                      self.description, self.scale, self.notes + [f"window {t0}..{t1} s"])
+
+
+def _number(path, lineno, text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise RecordError(path, lineno, f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise RecordError(path, lineno, f"value {text!r} is not finite")
+    return value
+
+
+def _lines(path):
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig", errors="strict")
+    except FileNotFoundError:
+        raise RecordError(path, 0, "no such file") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise RecordError(path, 0, f"cannot be read ({err})") from None
+    return text.splitlines()
+
+
+def _check_uniform(path, time, first_line):
+    if len(time) < 2:
+        raise RecordError(path, 0, f"holds {len(time)} sample(s); a record needs at least two")
+    steps = np.diff(time)
+    dt = steps[0]
+    if not dt > 0:
+        raise RecordError(path, first_line + 1, f"time does not increase ({time[0]} -> {time[1]})")
+    bad = np.nonzero(np.abs(steps - dt) > _DT_RTOL * max(dt, 1e-12) + 1e-12 * abs(time[1:]))[0]
+    if len(bad):
+        i = int(bad[0])
+        raise RecordError(path, first_line + i + 1, f"non-uniform time step: {time[i]} -> "
+                          f"{time[i + 1]} (step {steps[i]:.6g} s, expected {dt:.6g} s)")
+    # the grid as the nominal dt defines it (removes print rounding from the time column)
+    return float(dt)
+
+
+def read_csv(path):
+    """``time_s,accel_m_s2`` CSV (the layout of records/): a header line, then one sample a line."""
+    lines = _lines(path)
+    if not lines or not lines[0].strip():
+        raise RecordError(path, 1, "empty file (expected the header 'time_s,accel_m_s2')")
+    if lines[0].strip().replace(" ", "") != CSV_HEADER:
+        raise RecordError(path, 1, f"header is {lines[0].strip()!r}, expected {CSV_HEADER!r}")
+    t, a = [], []
+    for lineno, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        cells = line.split(",")
+        if len(cells) != 2:
+            raise RecordError(path, lineno, f"expected 2 comma-separated values, found "
+                              f"{len(cells)} ({line.strip()!r})")
+        t.append(_number(path, lineno, cells[0]))
+        a.append(_number(path, lineno, cells[1]))
+    time = np.array(t)
+    dt = _check_uniform(path, time, 2)
+    return Record(time, np.array(a), dt, str(path))
+
+
+_NPTS_DT = (re.compile(r"NPTS\s*=\s*(\d+)\s*,\s*DT\s*=\s*([-+0-9.Ee]+)", re.I),
+            re.compile(r"^\s*(\d+)\s+([-+0-9.Ee]+)\s+NPTS\s*,\s*DT", re.I))
+
+
+def read_at2(path):
+    """PEER NGA ``.AT2``: four header lines (the fourth holds NPTS and DT), values in g."""
+    lines = _lines(path)
+    if len(lines) < 4:
+        raise RecordError(path, len(lines) or 1, "truncated AT2 header: expected 4 header lines "
+                          "ending with 'NPTS= n, DT= dt SEC'")
+    match = None
+    for pattern in _NPTS_DT:
+        match = pattern.search(lines[3])
+        if match:
+            break
+    if match is None:
+        raise RecordError(path, 4, f"expected 'NPTS= n, DT= dt SEC', found {lines[3].strip()!r}")
+    npts, dt = int(match.group(1)), _number(path, 4, match.group(2))
+    if not dt > 0:
+        raise RecordError(path, 4, f"DT = {dt} must be positive")
+    units_line = lines[2].upper()
+    factor = 0.01 if ("CM/S" in units_line or "GAL" in units_line) else G
+    values = []
+    for lineno, line in enumerate(lines[4:], start=5):
+        values.extend(_number(path, lineno, tok) for tok in line.split())
+    if len(values) != npts:
+        raise RecordError(path, len(lines), f"header declares NPTS = {npts} but the file holds "
+                          f"{len(values)} values" + (" (truncated?)" if len(values) < npts else ""))
+    if npts < 2:
+        raise RecordError(path, 4, f"NPTS = {npts}; a record needs at least two samples")
+    accel = np.array(values) * factor
+    return Record(np.arange(npts) * dt, accel, dt, str(path),
+                  "cm/s2" if factor == 0.01 else "g", description=lines[1].strip())
+
+
+def read_column(path, dt, units):
+    """One acceleration value a line (blank lines and '#' comments skipped), with ``dt`` (s)
+    and ``units`` (m/s2, g, cm/s2 or gal) given by the caller."""
+    if units not in UNITS:
+        raise RecordError(path, 0, f"units {units!r} unknown; use one of {sorted(UNITS)}")
+    if not (isinstance(dt, (int, float)) and dt > 0 and math.isfinite(dt)):
+        raise RecordError(path, 0, f"dt = {dt!r} must be a positive number of seconds")
+    values = []
+    for lineno, line in enumerate(_lines(path), start=1):
+        text = line.split("#", 1)[0].strip()
+        if text:
+            if len(text.split()) != 1:
+                raise RecordError(path, lineno, f"expected one value, found {text!r}")
+            values.append(_number(path, lineno, text))
+    if len(values) < 2:
+        raise RecordError(path, 0, f"holds {len(values)} value(s); a record needs at least two")
+    return Record(np.arange(len(values)) * float(dt), np.array(values) * UNITS[units],
+                  float(dt), str(path), units)
+
+
+def read_record(path, fmt=None, dt=None, units=None):
+    """Read a record, choosing the reader from ``fmt`` or the file name (.csv, .at2, other)."""
+    fmt = fmt or {".csv": "csv", ".at2": "at2"}.get(Path(path).suffix.lower(), "column")
+    if fmt == "csv":
+        return read_csv(path)
+    if fmt == "at2":
+        return read_at2(path)
+    if fmt == "column":
+        if dt is None or units is None:
+            raise RecordError(path, 0, "a single-column record needs 'dt' and 'units'")
+        return read_column(path, dt, units)
+    raise RecordError(path, 0, f"format {fmt!r} unknown; use csv, at2 or column")
+
+
+def write_csv(path, record):
+    """Write a record in the CSV layout (full precision)."""
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(CSV_HEADER + "\n")
+        for t, a in zip(record.time, record.accel):
+            f.write(f"{t!r},{a!r}\n")

@@ -1,0 +1,140 @@
+"""A lean co-simulation master for many runs of one FMU (fmpy's efficient-loop pattern).
+
+Instantiate once, ``reset()`` between runs, and step with one fmi2SetReal / fmi2DoStep /
+fmi2GetReal per communication step on preallocated ctypes buffers. fmpy's ``simulate_fmu`` is the
+general tool; this is for sweeps and benchmarks, where its per-run set-up dominates.
+"""
+
+import ctypes
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real,
+                       fmi2ValueReference)
+from fmpy.fmi1 import calloc, free
+
+STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+class FmuError(RuntimeError):
+    """An FMI call returned a status worse than warning; carries the FMU's log messages."""
+
+    def __init__(self, function, status, messages):
+        text = "; ".join(m for _, _, m in messages[-3:]) or "no log message"
+        super().__init__(f"{function} returned {STATUS[status] if 0 <= status < 6 else status}: "
+                         f"{text}")
+        self.function, self.status, self.messages = function, status, messages
+
+
+class FmuRunner:
+    """One instance of a co-simulation FMU, reused across runs."""
+
+    def __init__(self, fmu_path, instance_name="isofmu", unzip_dir=None):
+        self.path = str(fmu_path)
+        self.md = read_model_description(self.path)
+        self.unzip_dir = unzip_dir or extract(self.path)
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        self.messages = []  # (status, category, message) as the FMU logged them
+
+        def logger(env, instance, status, category, message):
+            self.messages.append((status, (category or b"").decode(errors="replace"),
+                                  (message or b"").decode(errors="replace")))
+
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=instance_name)
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self._raw = {name: getattr(self.fmu.dll, name) for name in
+                     ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")}
+        self._raw["fmi2SetReal"].argtypes = self._raw["fmi2GetReal"].argtypes = [
+            ctypes.c_void_p, ctypes.POINTER(fmi2ValueReference), ctypes.c_size_t,
+            ctypes.POINTER(fmi2Real)]
+        self._raw["fmi2DoStep"].argtypes = [ctypes.c_void_p, fmi2Real, fmi2Real, ctypes.c_int]
+        for f in self._raw.values():
+            f.restype = ctypes.c_int
+        self._initialised = False
+
+    # -- parameters and life cycle -------------------------------------------------------------
+
+    def vr(self, name):
+        return self.variables[name].valueReference
+
+    def set(self, values):
+        """Set variables by name, each with the FMI setter of its type."""
+        for name, value in values.items():
+            var = self.variables.get(name)
+            if var is None:
+                raise KeyError(f"the FMU has no variable {name!r}")
+            setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
+                      "Boolean": self.fmu.setBoolean}[var.type]
+            setter([var.valueReference], [value])
+
+    def get(self, names):
+        """Current values by name, each read with the FMI getter of its type."""
+        out = {}
+        for name in names:
+            var = self.variables[name]
+            getter = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger,
+                      "Boolean": self.fmu.getBoolean}[var.type]
+            out[name] = getter([var.valueReference])[0]
+        return out
+
+    def initialize(self, params=None, start_time=0.0, stop_time=None):
+        """Reset if already used, set the parameters, and run through initialisation."""
+        if self._initialised:
+            self.fmu.reset()
+        self.messages.clear()
+        self._initialised = True
+        self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+        self.set(params or {})
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+
+    def run(self, accel, step, outputs, params=None, start_time=0.0):
+        """Drive a fresh run with ``accel[n]`` held over step n; returns an array of shape
+        (len(accel) + 1, len(outputs)): the outputs at t_0 and after every step."""
+        n = len(accel)
+        self.initialize(params, start_time, start_time + n * step)
+        out_vrs = (fmi2ValueReference * len(outputs))(*[self.vr(o) for o in outputs])
+        in_vr = (fmi2ValueReference * 1)(self.vr("ground_acceleration"))
+        value = (fmi2Real * 1)()
+        buf = (fmi2Real * len(outputs))()
+        result = np.empty((n + 1, len(outputs)))
+        set_real, get_real, do_step = (self._raw[k] for k in
+                                       ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"))
+        comp = self.fmu.component
+        m = len(outputs)
+        status = get_real(comp, out_vrs, m, buf)
+        result[0] = buf
+        accel = np.asarray(accel, dtype=float).tolist()
+        for i in range(n):
+            value[0] = accel[i]
+            set_real(comp, in_vr, 1, value)
+            status = do_step(comp, start_time + i * step, step, 1)
+            if status > 1:
+                raise FmuError("fmi2DoStep", status, list(self.messages))
+            get_real(comp, out_vrs, m, buf)
+            result[i + 1] = buf
+        return result
+
+    def do_step_status(self, t, h):
+        """fmi2DoStep without fmpy's status check: returns the raw fmi2Status."""
+        return self._raw["fmi2DoStep"](self.fmu.component, t, h, 1)
+
+    def close(self):
+        try:
+            if self._initialised:
+                self.fmu.terminate()
+        finally:
+            self.fmu.freeInstance()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

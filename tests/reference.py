@@ -1,0 +1,92 @@
+"""Independent references for the equivalence tests: numpy/scipy only, written from the
+equations of motion (eq. 22.11) without the FMU's kernel code paths."""
+
+import numpy as np
+from scipy.linalg import expm
+
+# Table 22.2 in SI, typed in from the Handbook (not taken from the kernel's defaults)
+TABLE_22_2 = {
+    "equipment.mass": 3000.0, "equipment.stiffness": 8.258e6, "equipment.damping": 1.574e4,
+    "structure.mass": 3.0e5, "structure.stiffness": 3.3030e7, "structure.damping": 3.1479e5,
+    "base.mass": 1.0e5, "bearing.stiffness": 2.546e6, "bearing.damping": 5.046e4,
+}
+
+
+def mck(p=TABLE_22_2, fixed_base=False):
+    m_e, m_s, m_b = p["equipment.mass"], p["structure.mass"], p["base.mass"]
+    k_e, k_s, k_b = p["equipment.stiffness"], p["structure.stiffness"], p["bearing.stiffness"]
+    c_e, c_s, c_b = p["equipment.damping"], p["structure.damping"], p["bearing.damping"]
+    M = np.diag([m_e, m_s, m_b])
+    K = np.array([[k_e, -k_e, 0], [-k_e, k_s + k_e, -k_s], [0, -k_s, k_s + k_b]], float)
+    C = np.array([[c_e, -c_e, 0], [-c_e, c_s + c_e, -c_s], [0, -c_s, c_s + c_b]], float)
+    if fixed_base:
+        M, K, C = M[:2, :2], K[:2, :2], C[:2, :2]
+    return M, K, C
+
+
+def state_space(M, K, C):
+    n = len(M)
+    Minv = np.linalg.inv(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
+    B = np.concatenate([np.zeros(n), -np.ones(n)])
+    return A, B
+
+
+def zoh_response(M, K, C, accel, h):
+    """Exact response to accel[n] held over [n h, (n+1) h]: scipy expm of the augmented
+    matrix. Returns x (N+1, n), v (N+1, n) and absolute accelerations (N+1, n)."""
+    n = len(M)
+    A, B = state_space(M, K, C)
+    aug = np.zeros((2 * n + 1, 2 * n + 1))
+    aug[:2 * n, :2 * n], aug[:2 * n, 2 * n] = A * h, B * h
+    E = expm(aug)
+    Phi, Gam = E[:2 * n, :2 * n], E[:2 * n, 2 * n]
+    z = np.zeros((len(accel) + 1, 2 * n))
+    for i, u in enumerate(accel):
+        z[i + 1] = Phi @ z[i] + Gam * u
+    x, v = z[:, :n], z[:, n:]
+    a_abs = -(np.linalg.solve(M, (C @ v.T + K @ x.T))).T
+    return x, v, a_abs
+
+
+def foh_response(M, K, C, accel, h):
+    """Exact response to the linearly interpolated record (first-order hold), sampled at the
+    record points: augmented state (z, u, du/dt)."""
+    n = len(M)
+    A, B = state_space(M, K, C)
+    N = 2 * n
+    aug = np.zeros((N + 2, N + 2))
+    aug[:N, :N], aug[:N, N], aug[N, N + 1] = A * h, B * h, h
+    E = expm(aug)
+    Phi, Gu, Gd = E[:N, :N], E[:N, N], E[:N, N + 1]
+    z = np.zeros((len(accel), N))
+    for i in range(len(accel) - 1):
+        slope = (accel[i + 1] - accel[i]) / h
+        z[i + 1] = Phi @ z[i] + Gu * accel[i] + Gd * slope
+    x, v = z[:, :n], z[:, n:]
+    return x, v, -(np.linalg.solve(M, (C @ v.T + K @ x.T))).T
+
+
+def newmark_response(M, K, C, accel, h, gamma=0.5, beta=0.25, substeps=1):
+    """Textbook Newmark-beta (Chopra, Table 5.4.2 style) with the load -M r accel[n] held over
+    each communication step, and the acceleration recomputed from equilibrium at its start."""
+    n = len(M)
+    r = np.ones(n)
+    hs = h / substeps
+    x = np.zeros(n)
+    v = np.zeros(n)
+    xs, vs, acc = [x.copy()], [v.copy()], [np.zeros(n)]
+    keff = M + gamma * hs * C + beta * hs**2 * K
+    for u in accel:
+        p = -M @ r * u
+        a = np.linalg.solve(M, p - C @ v - K @ x)
+        for _ in range(substeps):
+            x_pred = x + hs * v + (0.5 - beta) * hs**2 * a
+            v_pred = v + (1 - gamma) * hs * a
+            a = np.linalg.solve(keff, p - C @ v_pred - K @ x_pred)
+            x = x_pred + beta * hs**2 * a
+            v = v_pred + gamma * hs * a
+        xs.append(x.copy())
+        vs.append(v.copy())
+    x, v = np.array(xs), np.array(vs)
+    return x, v, -(np.linalg.solve(M, (C @ v.T + K @ x.T))).T

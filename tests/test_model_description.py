@@ -1,0 +1,128 @@
+"""The built FMU's model description: schema and rule validation, units, structure, docs."""
+
+import shutil
+import subprocess
+import zipfile
+from xml.etree import ElementTree as ET
+
+import pytest
+from fmpy.validation import validate_fmu
+
+from conftest import ROOT
+
+
+@pytest.fixture(scope="module")
+def md(fmu_path):
+    with zipfile.ZipFile(fmu_path) as z:
+        return ET.fromstring(z.read("modelDescription.xml"))
+
+
+def test_fmpy_validate_reports_no_problems(fmu_path):
+    assert validate_fmu(str(fmu_path)) == []
+    # and the command line, which exits with the number of problems
+    import sys
+    run = subprocess.run([sys.executable, "-m", "fmpy", "validate", str(fmu_path)],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout + run.stderr
+
+
+@pytest.mark.skipif(not (shutil.which("java") and shutil.which("mvn")),
+                    reason="VDMCheck2 needs java and mvn")
+def test_vdmcheck2_finds_no_errors(fmu_path):
+    run = subprocess.run([str(ROOT / "tools" / "vdmcheck" / "vdmcheck"), str(fmu_path)],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0 and "No errors found." in run.stdout, run.stdout + run.stderr
+
+
+def test_capabilities(md):
+    cs = md.find("CoSimulation").attrib
+    assert cs["needsExecutionTool"] == "false"
+    assert cs["canHandleVariableCommunicationStepSize"] == "true"
+    assert cs["canGetAndSetFMUstate"] == "true" and cs["canSerializeFMUstate"] == "true"
+    assert cs["canInterpolateInputs"] == "false"  # pythonfmu lacks fmi2SetRealInputDerivatives
+    de = md.find("DefaultExperiment").attrib
+    assert float(de["startTime"]) == 0.0 and float(de["stopTime"]) == 53.76
+    assert float(de["stepSize"]) == 0.02
+
+
+def test_every_real_has_a_defined_unit_and_every_variable_a_description(md):
+    units = {u.get("name"): u for u in md.iter("Unit")}
+    assert units["m/s2"].find("BaseUnit").attrib == {"m": "1", "s": "-2"}
+    assert units["N"].find("BaseUnit").attrib == {"kg": "1", "m": "1", "s": "-2"}
+    for sv in md.find("ModelVariables"):
+        assert sv.get("description") and sv.get("variability"), sv.get("name")
+        real = sv.find("Real")
+        if real is not None:
+            assert real.get("unit") in units, sv.get("name")
+
+
+def test_interface_names_units_and_causalities(md):
+    svs = {sv.get("name"): sv for sv in md.find("ModelVariables")}
+    expect = {
+        "ground_acceleration": ("input", "continuous", "m/s2"),
+        "equipment.mass": ("parameter", "fixed", "kg"),
+        "bearing.stiffness": ("parameter", "fixed", "N/m"),
+        "structure.damping": ("parameter", "fixed", "N.s/m"),
+        "base.displacement": ("output", "continuous", "m"),
+        "equipment.velocity": ("output", "continuous", "m/s"),
+        "structure.acceleration": ("output", "continuous", "m/s2"),
+        "structure.base_shear": ("output", "continuous", "N"),
+        "bearing.force": ("output", "continuous", "N"),
+        "base.peak_displacement": ("output", "continuous", "m"),
+        "natural_frequency[3]": ("calculatedParameter", "fixed", "rad/s"),
+        "critical_frequency_ratio": ("calculatedParameter", "fixed", "1"),
+    }
+    for name, (causality, variability, unit) in expect.items():
+        sv = svs[name]
+        assert (sv.get("causality"), sv.get("variability"), sv.find("Real").get("unit")) == \
+            (causality, variability, unit), name
+    assert svs["fixed_base"].find("Boolean").get("start") == "false"
+    assert svs["integrator"].find("Integer").get("start") == "1"
+    assert svs["substeps"].find("Integer").get("start") == "1"
+    assert len([s for s in svs.values() if s.get("causality") == "output"]) == 15
+
+
+def test_model_structure_is_complete_and_outputs_have_no_direct_feedthrough(md):
+    svs = list(md.find("ModelVariables"))
+    index = {sv.get("name"): str(i) for i, sv in enumerate(svs, start=1)}
+    outputs = [u.attrib for u in md.find("ModelStructure/Outputs")]
+    assert {o["index"] for o in outputs} == {index[s.get("name")] for s in svs
+                                              if s.get("causality") == "output"}
+    assert all(o["dependencies"] == "" for o in outputs)
+    initial = {u.get("index"): u.get("dependencies") for u in
+               md.find("ModelStructure/InitialUnknowns")}
+    assert set(initial) == {index[s.get("name")] for s in svs
+                            if s.get("causality") in ("output", "calculatedParameter")}
+    assert list(initial) == sorted(initial, key=int)
+    assert set(initial[index["equipment.frequency"]].split()) == {
+        index["equipment.mass"], index["equipment.stiffness"]}
+    assert index["fixed_base"] in initial[index["natural_frequency[1]"]].split()
+    assert index["ground_acceleration"] not in " ".join(initial.values()).split()
+
+
+def test_documentation_inside_the_fmu(fmu_path, md):
+    with zipfile.ZipFile(fmu_path) as z:
+        doc = z.read("documentation/index.html").decode()
+        names = z.namelist()
+    for sv in md.find("ModelVariables"):
+        assert f"<code>{sv.get('name')}</code>" in doc
+    assert "LD_PRELOAD" in doc and "held" in doc and "eq. 22.11" in doc
+    assert "m/s2" in doc
+
+
+def test_fmu_code_runs_on_the_standard_library_alone(unzipped):
+    """python -S (no site-packages: no numpy, no host pythonfmu) can import the FMU's code from
+    its resources and run a step: the runtime needs nothing but a CPython."""
+    import sys
+    code = (
+        "import sys; sys.path.insert(0, sys.argv[1]);"
+        "import isofmu_slave as s;"
+        "m = s.IsolatedStructureEquipment(instance_name='x', resources=sys.argv[1]);"
+        "m.exit_initialization_mode(); m.set_real([0], [1.0]); assert m.do_step(0.0, 0.02);"
+        "bad = sorted(k for k in sys.modules if k.split('.')[0] in ('numpy', 'scipy'));"
+        "assert not bad, bad;"
+        "assert not any('site-packages' in (getattr(v, '__file__', '') or '') "
+        "for v in list(sys.modules.values())); print('ok')")
+    run = subprocess.run([sys.executable, "-S", "-c", code, f"{unzipped}/resources"],
+                         capture_output=True, text=True)
+    assert run.returncode == 0 and run.stdout.strip() == "ok", run.stderr
