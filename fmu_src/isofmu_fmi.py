@@ -179,18 +179,21 @@ class IsolatedStructureEquipment(Fmi2Slave):
         return []
 
     def _set(self, vrs, values, allowed, kind, convert):
+        """Set inputs and parameters. FMI 2.0 prescribes fmi2Error for setting an output, a
+        calculated parameter, or a fixed parameter after initialisation; pythonfmu can only
+        report fmi2Fatal (an exception), which is what the host gets, with the log line."""
         self._check_types(f"fmi2Set{kind}", vrs, allowed, kind)
         for vr, value in zip(vrs, values):
             name = self._param_vrs.get(vr)
             if name is None and vr != self.vr_input:
-                self.log(f"fmi2Set{kind}: {self.vars[vr].name} is not an input or parameter; "
-                         f"the value {value!r} is ignored", Fmi2Status.error)
-            elif name is not None and self._mode != _INIT:
-                self.log(f"fmi2Set{kind}: parameter {name} is fixed after initialisation; "
-                         f"the value {value!r} is ignored", Fmi2Status.error)
-            else:
-                self._v[vr] = convert(value)
-                self._calculated_stale = True
+                raise self._fail(f"fmi2Set{kind}: {self.vars[vr].name} is not an input or a "
+                                 f"parameter and cannot be set (value {value!r})")
+            if name is not None and self._mode != _INIT:
+                raise self._fail(f"fmi2Set{kind}: parameter {name} is fixed after "
+                                 f"initialisation (value {value!r} refused)")
+        for vr, value in zip(vrs, values):
+            self._v[vr] = convert(value)
+        self._calculated_stale = True
 
     def set_real(self, vrs, values):
         if vrs == self._input_vrs:  # the per-step path: the one input

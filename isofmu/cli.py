@@ -1,9 +1,15 @@
-"""Command line: ``isofmu <command>``."""
+"""Command line: ``isofmu <command>`` (run, modal)."""
 
 import argparse
 import sys
+from pathlib import Path
 
-import numpy as np
+EXIT_BAD_INPUT = 2
+
+
+def _error(message):
+    print(f"isofmu: error: {message}", file=sys.stderr)
+    return EXIT_BAD_INPUT
 
 
 def _modal(args):
@@ -15,37 +21,63 @@ def _modal(args):
     return 0
 
 
-def _demo(args):
-    from .build import ensure_built
-    from .records import read_record
-    from .simulate import simulate
-    _modal(args)
-    fmu = ensure_built()
-    rec = read_record(args.record)
-    t, a = rec.time, rec.accel
-    keep = t <= args.duration + 1e-9
-    res = simulate(t[keep], a[keep], rec.dt, fmu=fmu, params={"fixed_base": args.fixed_base})
-    print(f"\nEl Centro 1940 NS, first {args.duration:g} s, dt {rec.dt:g} s "
-          f"({'fixed base' if args.fixed_base else 'isolated'}):")
-    for name in ("equipment.peak_acceleration", "structure.peak_acceleration",
-                 "base.peak_acceleration", "base.peak_displacement"):
-        print(f"  {name:30s} {res[name][-1]:10.4f}")
+def _run(args):
+    from .build import DEFAULT_FMU, ensure_built
+    from .records import RecordError
+    from .run import format_summary, run
+    from .runner import FmuError
+    from .scenario import DEFAULT_SCENARIO, ScenarioError, load
+
+    path = Path(args.scenario) if args.scenario else DEFAULT_SCENARIO
+    try:
+        scenario = load(path)
+    except (ScenarioError, RecordError) as err:
+        return _error(err)
+    out = Path(args.out) if args.out else Path("results") / scenario.name
+    if out.exists() and not out.is_dir():
+        return _error(f"--out {out}: exists and is not a folder")
+    if args.fmu:
+        fmu = Path(args.fmu)
+        if not fmu.is_file():
+            return _error(f"--fmu {fmu}: no such file")
+    else:
+        fmu = ensure_built(DEFAULT_FMU)
+    try:
+        summary = run(scenario, fmu, out, quiet=args.quiet)
+    except (ScenarioError, RecordError) as err:
+        return _error(err)
+    except FmuError as err:
+        print(f"isofmu: the FMU failed: {err}", file=sys.stderr)
+        return 3
+    print(format_summary(summary))
+    print(f"results in {out}/: {', '.join(summary['files'])}")
+    failed = [e for e in summary["expectations"] if not e["passed"]]
+    if args.check and failed:
+        print(f"isofmu: {len(failed)} expectation(s) failed", file=sys.stderr)
+        return 1
     return 0
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="isofmu", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("run", help="run a scenario file (default: the El Centro scenario)")
+    p.add_argument("scenario", nargs="?", help="scenario TOML file")
+    p.add_argument("--out", help="output folder (default results/<scenario name>/)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--check", action="store_true",
+                   help="exit with 1 if an [[expect]] bound is not met")
+    p.add_argument("--fmu", help="FMU to run (default: dist/, built if missing or stale)")
+    p.set_defaults(func=_run)
     p = sub.add_parser("modal", help="natural frequencies and design quantities (Table 22.2)")
     p.add_argument("--fixed-base", action="store_true")
     p.set_defaults(func=_modal)
-    p = sub.add_parser("demo", help="modal table and a short El Centro run through the FMU")
-    p.add_argument("--fixed-base", action="store_true")
-    p.add_argument("--record", default="records/elcentro_1940_ns.csv")
-    p.add_argument("--duration", type=float, default=10.0)
-    p.set_defaults(func=_demo)
     args = parser.parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print("isofmu: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

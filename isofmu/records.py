@@ -194,4 +194,4 @@ def write_csv(path, record):
     with open(path, "w", encoding="utf-8") as f:
         f.write(CSV_HEADER + "\n")
         for t, a in zip(record.time, record.accel):
-            f.write(f"{t!r},{a!r}\n")
+            f.write(f"{float(t)!r},{float(a)!r}\n")

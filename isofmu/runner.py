@@ -95,9 +95,10 @@ class FmuRunner:
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
 
-    def run(self, accel, step, outputs, params=None, start_time=0.0):
+    def run(self, accel, step, outputs, params=None, start_time=0.0, progress=None):
         """Drive a fresh run with ``accel[n]`` held over step n; returns an array of shape
-        (len(accel) + 1, len(outputs)): the outputs at t_0 and after every step."""
+        (len(accel) + 1, len(outputs)): the outputs at t_0 and after every step.
+        ``progress(k)`` is called after every k more steps."""
         n = len(accel)
         self.initialize(params, start_time, start_time + n * step)
         out_vrs = (fmi2ValueReference * len(outputs))(*[self.vr(o) for o in outputs])
@@ -120,6 +121,10 @@ class FmuRunner:
                 raise FmuError("fmi2DoStep", status, list(self.messages))
             get_real(comp, out_vrs, m, buf)
             result[i + 1] = buf
+            if progress is not None and (i + 1) % 1024 == 0:
+                progress(1024)
+        if progress is not None and n % 1024:
+            progress(n % 1024)
         return result
 
     def do_step_status(self, t, h):

@@ -178,3 +178,19 @@ def test_many_instantiate_run_free_cycles_in_one_process(fmu_path, unzipped, elc
             assert np.array_equal(out, expected), i
         if i % 50 == 0:
             gc.collect()
+
+
+@pytest.mark.parametrize("name,value", [("equipment.mass", 10.0), ("structure.acceleration", 1.0),
+                                        ("natural_frequency[1]", 3.0)])
+def test_setting_what_cannot_be_set_is_refused(fmu_path, unzipped, name, value):
+    r = FmuRunner(fmu_path, unzip_dir=unzipped)
+    r.initialize()
+    with pytest.raises(FMICallException) as err:
+        r.set({name: value})
+    assert err.value.status == 4  # the closest pythonfmu reaches to the prescribed fmi2Error
+    assert any(name in m and ("fixed after initialisation" in m or "cannot be set" in m)
+               for _, _, m in r.messages), r.messages
+    r.fmu.freeInstance()
+    with FmuRunner(fmu_path, unzip_dir=unzipped) as fresh:
+        fresh.initialize({"equipment.mass": 4000.0})
+        assert fresh.get(["equipment.mass"]) == {"equipment.mass": 4000.0}

@@ -1,5 +1,6 @@
 """The built FMU's model description: schema and rule validation, units, structure, docs."""
 
+import os
 import shutil
 import subprocess
 import zipfile
@@ -26,9 +27,11 @@ def test_fmpy_validate_reports_no_problems(fmu_path):
     assert run.returncode == 0, run.stdout + run.stderr
 
 
-@pytest.mark.skipif(not (shutil.which("java") and shutil.which("mvn")),
-                    reason="VDMCheck2 needs java and mvn")
 def test_vdmcheck2_finds_no_errors(fmu_path):
+    if not (shutil.which("java") and shutil.which("mvn")):
+        if os.environ.get("ISOFMU_REQUIRE_VDMCHECK"):
+            pytest.fail("VDMCheck2 needs java and mvn, and CI requires it")
+        pytest.skip("VDMCheck2 needs java and mvn")
     run = subprocess.run([str(ROOT / "tools" / "vdmcheck" / "vdmcheck"), str(fmu_path)],
                          capture_output=True, text=True, timeout=600)
     assert run.returncode == 0 and "No errors found." in run.stdout, run.stdout + run.stderr
@@ -106,7 +109,7 @@ def test_documentation_inside_the_fmu(fmu_path, md):
         names = z.namelist()
     for sv in md.find("ModelVariables"):
         assert f"<code>{sv.get('name')}</code>" in doc
-    assert "LD_PRELOAD" in doc and "held" in doc and "eq. 22.11" in doc
+    assert "LD_PRELOAD" in doc and "PYTHONHOME" in doc and "held" in doc and "eq. 22.11" in doc
     assert "m/s2" in doc
 
 

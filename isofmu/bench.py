@@ -1,0 +1,177 @@
+"""Benchmark: ``python -m isofmu.bench`` prints per-step and instantiation costs (numbers, not a
+pass/fail test).
+
+* fmpy.simulate_fmu over the El Centro record (2688 steps of 0.02 s) for each integrator, next to
+  the hand-written C FMU of ``bench/c_reference`` in the same loop (if gcc is available);
+* the lean runner (``isofmu.runner``: one setReal/doStep/getReal per step);
+* the kernel's own step (the slave's ``do_step`` called directly, no FMI wrapper) and a
+  plain-numpy loop of the same recurrence;
+* fmi2Instantiate + fmi2FreeInstance, and fmi2Reset + re-initialisation.
+Per-step numbers are the best of several repeats with the set-up (a 1-step run) subtracted.
+"""
+
+import argparse
+import ctypes
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def best(fn, repeat):
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def simulate_cost(fmu, t, a, repeat, **start):
+    """µs per step of fmpy.simulate_fmu (best of repeat, minus a 1-step run)."""
+    import fmpy
+    md = fmpy.read_model_description(str(fmu))
+    unzip = fmpy.extract(str(fmu))
+    sig = np.array(list(zip(t, a)), dtype=[("time", float), ("ground_acceleration", float)])
+
+    def go(stop):
+        return lambda: fmpy.simulate_fmu(unzip, model_description=md, stop_time=stop,
+                                         output_interval=0.02, input=sig, start_values=start)
+    full, one = best(go(t[-1]), repeat), best(go(0.02), repeat)
+    return (full - one) / (len(t) - 2) * 1e6, one * 1e3
+
+
+def instantiate_cost(fmu, n=50):
+    """Median ms of fmi2Instantiate + fmi2FreeInstance with the library loaded."""
+    import fmpy
+    from fmpy.fmi2 import FMU2Slave
+    md = fmpy.read_model_description(str(fmu))
+    unzip = fmpy.extract(str(fmu))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
+    slave.instantiate()  # loads the library and warms the interpreter
+    comp = slave.component
+    dll = slave.dll
+    dll.fmi2FreeInstance.argtypes = [ctypes.c_void_p]
+    samples = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        slave.instantiate()
+        dll.fmi2FreeInstance(slave.component)
+        samples.append(time.perf_counter() - t0)
+    dll.fmi2FreeInstance(comp)
+    slave.freeLibrary()
+    return statistics.median(samples) * 1e3
+
+
+def runner_costs(fmu, a, repeat):
+    from .runner import FmuRunner
+    outputs = ["equipment.acceleration", "structure.acceleration", "base.acceleration",
+               "base.displacement"]
+    with FmuRunner(fmu) as r:
+        r.run(a[:10], 0.02, outputs)
+        per_step = best(lambda: r.run(a[:-1], 0.02, outputs), repeat) / (len(a) - 1) * 1e6
+        reset = best(lambda: r.initialize(), 20) * 1e3
+    return per_step, reset
+
+
+def kernel_costs(fmu, a, repeat):
+    """The slave's do_step called directly, and the bare stepper closure (µs per step)."""
+    import fmpy
+    resources = Path(fmpy.extract(str(fmu))) / "resources"
+    code = f"""
+import sys, time
+sys.path.insert(0, {str(resources)!r})
+import isofmu_slave
+m = isofmu_slave.IsolatedStructureEquipment(instance_name="k", resources={str(resources)!r})
+m.exit_initialization_mode()
+a = {a.tolist()!r}
+vr = m.vr_input
+best_step = best_do = 1e9
+for _ in range({repeat}):
+    t0 = time.perf_counter()
+    for i, u in enumerate(a):
+        m.set_real([vr], [u])
+        m.do_step(i * 0.02, 0.02)
+    best_do = min(best_do, time.perf_counter() - t0)
+    step, buf = m._step, [0.0] * 15
+    t0 = time.perf_counter()
+    for u in a:
+        step(buf, 0, u)
+    best_step = min(best_step, time.perf_counter() - t0)
+print(best_do / len(a) * 1e6, best_step / len(a) * 1e6)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    return float(out[0]), float(out[1])
+
+
+def numpy_loop_cost(a, repeat):
+    from . import kernel
+    phi, gam = (np.array(x) for x in kernel.exact_map(dict(kernel.DEFAULTS), 0.02))
+    rows = np.array(kernel.output_rows(dict(kernel.DEFAULTS))[0])
+
+    def loop():
+        z = np.zeros(6)
+        y = np.empty((len(a), 5))
+        for i, u in enumerate(a):
+            z = phi @ z + gam * u
+            y[i] = rows @ z
+    return best(loop, repeat) / len(a) * 1e6
+
+
+def c_reference(dest):
+    script = ROOT / "bench" / "c_reference" / "build.py"
+    run = subprocess.run([sys.executable, str(script), "--dest", str(dest)], capture_output=True,
+                         text=True)
+    if run.returncode != 0:
+        print(f"  (C reference FMU not built: {run.stderr.strip() or run.stdout.strip()})")
+        return None
+    return Path(dest) / "IsolatedStructureEquipmentC.fmu"
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5)
+    args = parser.parse_args(argv)
+    from .build import ensure_built
+    from .records import read_csv
+
+    fmu = ensure_built()
+    rec = read_csv(ROOT / "records" / "elcentro_1940_ns.csv")
+    t, a = rec.time, rec.accel
+    print(f"El Centro: {len(t) - 1} steps of {rec.dt} s; best of {args.repeat}\n")
+    print("fmpy.simulate_fmu, per step (set-up subtracted):")
+    ours = {}
+    for integrator, name in ((1, "exact"), (2, "newmark")):
+        ours[name], setup = simulate_cost(fmu, t, a, args.repeat, integrator=integrator)
+        print(f"  IsolatedStructureEquipment, {name:8s} {ours[name]:7.2f} us/step  "
+              f"(set-up {setup:.1f} ms)")
+    cfmu = c_reference(ROOT / "dist" / "bench")
+    if cfmu is not None:
+        c_cost, setup = simulate_cost(cfmu, t, a, args.repeat)
+        print(f"  hand-written C FMU (Newmark)        {c_cost:7.2f} us/step  "
+              f"(set-up {setup:.1f} ms)")
+        for name, cost in ours.items():
+            print(f"  ratio {name} / C: {cost / c_cost:.2f}  (target <= 1.6)")
+    lean, reset = runner_costs(fmu, a, args.repeat)
+    print(f"\nlean runner (isofmu.runner, 4 outputs): {lean:7.2f} us/step")
+    do_step, stepper = kernel_costs(fmu, a, args.repeat)
+    print(f"kernel: slave set_real + do_step {do_step:6.2f} us/step (target <= 3); "
+          f"bare stepper {stepper:.2f} us/step")
+    print(f"plain-numpy loop of the same recurrence: {numpy_loop_cost(a, args.repeat):6.2f} "
+          f"us/step")
+    print(f"\nfmi2Instantiate + fmi2FreeInstance: {instantiate_cost(fmu):.3f} ms "
+          f"(target <= 2)")
+    if cfmu is not None:
+        print(f"  (C FMU: {instantiate_cost(cfmu):.3f} ms)")
+    print(f"fmi2Reset + set-up + initialisation: {reset:.3f} ms")
+
+
+if __name__ == "__main__":
+    main()

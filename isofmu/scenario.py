@@ -1,0 +1,509 @@
+"""Scenario files (TOML): parsing and validation into a ``Scenario`` ready to run.
+
+Every problem raises ``ScenarioError`` with one line naming the file, the table/key and the
+value; nothing is run before the whole file has been checked. The schema is documented in
+``scenarios/README.md``.
+"""
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import kernel, motion
+from .records import UNITS, Record, RecordError, read_record
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_SCENARIO = ROOT / "scenarios" / "elcentro_isolated_vs_fixed.toml"
+OUTPUT_UNITS = {name: unit for name, unit, _ in kernel.OUTPUTS}
+DEFAULT_OUTPUTS = ["equipment.acceleration", "structure.acceleration", "base.acceleration",
+                   "base.displacement"]
+INTEGRATOR_NAMES = {"exact": kernel.EXACT, "newmark": kernel.NEWMARK}
+
+#: derived model keys -> the FMU parameter they set
+DERIVED = {
+    "equipment.frequency_ratio": "equipment.stiffness",
+    "equipment.damping_ratio": "equipment.damping",
+    "structure.damping_ratio": "structure.damping",
+    "bearing.damping_ratio": "bearing.damping",
+}
+#: damping parameter -> (stiffness, mass) of its spring-mass pair (c = 2 zeta sqrt(k m))
+PAIRS = {"equipment.damping": ("equipment.stiffness", "equipment.mass"),
+         "structure.damping": ("structure.stiffness", "structure.mass"),
+         "bearing.damping": ("bearing.stiffness", "base.mass")}
+MODEL_KEYS = set(kernel.DEFAULTS) | set(DERIVED)
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be run; str() is one line: 'file: [table] key = value: why'."""
+
+
+@dataclass
+class Case:
+    name: str
+    params: dict        # every FMU parameter, by FMU name
+    overrides: dict     # the keys as the scenario gave them (model + case), for the summary
+
+
+@dataclass
+class Expectation:
+    case: str
+    output: str
+    stat: str
+    low: float
+    high: float
+    after: float
+    why: str
+
+
+@dataclass
+class FrequencyResponse:
+    frequencies: np.ndarray   # rad/s
+    amplitude: float          # m/s2
+    settle: float             # s before measuring
+    measure: float            # s of steady state fitted
+    points_per_period: int
+    max_step: float
+
+
+@dataclass
+class Scenario:
+    path: Path
+    name: str
+    description: str
+    cases: list
+    outputs: list
+    step: float
+    stop_time: float
+    motion: Record = None
+    motion_info: dict = field(default_factory=dict)
+    expectations: list = field(default_factory=list)
+    frequency_response: FrequencyResponse = None
+
+
+# ----------------------------------------------------------------------------------------------
+# Small checkers, each raising a one-line ScenarioError
+# ----------------------------------------------------------------------------------------------
+
+class _Checker:
+    def __init__(self, path):
+        self.path = path
+
+    def error(self, where, message):
+        return ScenarioError(f"{self.path}: {where}: {message}")
+
+    def keys(self, table, where, allowed, required=()):
+        for key in table:
+            if key not in allowed:
+                close = difflib.get_close_matches(key, sorted(allowed), n=1, cutoff=0.6)
+                hint = f' (did you mean "{close[0]}"?)' if close else \
+                    f" (allowed: {', '.join(sorted(allowed))})"
+                raise self.error(where, f'unknown key "{key}"{hint}')
+        for key in required:
+            if key not in table:
+                raise self.error(where, f'missing required key "{key}"')
+
+    def number(self, table, where, key, default=None, positive=False, minimum=None):
+        if key not in table:
+            if default is None:
+                raise self.error(where, f'missing required key "{key}"')
+            return default
+        value = table[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.error(f"{where} {key} = {value!r}", "expected a number")
+        if not math.isfinite(value):
+            raise self.error(f"{where} {key} = {value!r}", "must be finite")
+        if positive and value <= 0:
+            raise self.error(f"{where} {key} = {value!r}", "must be positive")
+        if minimum is not None and value < minimum:
+            raise self.error(f"{where} {key} = {value!r}", f"must be >= {minimum}")
+        return float(value)
+
+    def integer(self, table, where, key, default, minimum=None):
+        value = table.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(f"{where} {key} = {value!r}", "expected an integer")
+        if minimum is not None and value < minimum:
+            raise self.error(f"{where} {key} = {value!r}", f"must be >= {minimum}")
+        return value
+
+    def string(self, table, where, key, default=None, choices=None):
+        if key not in table and default is not None:
+            return default
+        if key not in table:
+            raise self.error(where, f'missing required key "{key}"')
+        value = table[key]
+        if not isinstance(value, str):
+            raise self.error(f"{where} {key} = {value!r}", "expected a string")
+        if choices is not None and value not in choices:
+            raise self.error(f"{where} {key} = {value!r}", f"must be one of {sorted(choices)}")
+        return value
+
+    def table(self, data, where, key, default=None):
+        value = data.get(key, {} if default is None else default)
+        if not isinstance(value, dict):
+            raise self.error(where, f'"{key}" must be a table')
+        return value
+
+
+def flatten(table, prefix=""):
+    """{'equipment': {'mass': 1}} and {'equipment.mass': 1} both give {'equipment.mass': 1}."""
+    flat = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(flatten(value, name + "."))
+        else:
+            flat[name] = value
+    return flat
+
+
+# ----------------------------------------------------------------------------------------------
+# Model parameters
+# ----------------------------------------------------------------------------------------------
+
+def _model_value(chk, where, key, value):
+    if key == "fixed_base":
+        if not isinstance(value, bool):
+            raise chk.error(f"{where} {key} = {value!r}", "expected true or false")
+        return value
+    if key == "integrator":
+        if isinstance(value, str):
+            if value not in INTEGRATOR_NAMES:
+                raise chk.error(f"{where} {key} = {value!r}",
+                                f"must be one of {sorted(INTEGRATOR_NAMES)} (or 1, 2)")
+            return INTEGRATOR_NAMES[value]
+        if isinstance(value, bool) or value not in kernel.INTEGRATORS:
+            raise chk.error(f"{where} {key} = {value!r}", 'must be "exact" (1) or "newmark" (2)')
+        return value
+    if key == "substeps":
+        return chk.integer({key: value}, where, key, 1, minimum=1)
+    return chk.number({key: value}, where, key)
+
+
+def model_layer(chk, table, where):
+    """Validated values of one [model] or [[case]] layer (flattened keys)."""
+    flat = flatten(table)
+    chk.keys(flat, where, MODEL_KEYS)
+    for derived, direct in DERIVED.items():
+        if derived in flat and direct in flat:
+            raise chk.error(where, f'give "{derived}" or "{direct}", not both')
+    return {key: _model_value(chk, where, key, value) for key, value in flat.items()}
+
+
+def resolve_parameters(chk, layers):
+    """FMU parameters from Table 22.2 defaults and the layers [(where, values)], later layers
+    overriding earlier ones; a derived key overrides its direct key and vice versa."""
+    merged, origin = {}, {}
+    for where, values in layers:
+        for key, value in values.items():
+            for derived, direct in DERIVED.items():
+                if key == derived:
+                    merged.pop(direct, None)
+                elif key == direct:
+                    merged.pop(derived, None)
+            merged[key], origin[key] = value, where
+    p = dict(kernel.DEFAULTS)
+    p.update({k: v for k, v in merged.items() if k not in DERIVED})
+    if "equipment.frequency_ratio" in merged:  # k_e = m_e (ratio * w_s)^2
+        ratio = merged["equipment.frequency_ratio"]
+        if ratio <= 0:
+            raise chk.error(f"{origin['equipment.frequency_ratio']} equipment.frequency_ratio = "
+                            f"{ratio!r}", "must be positive")
+        w_s = math.sqrt(p["structure.stiffness"] / p["structure.mass"])
+        p["equipment.stiffness"] = p["equipment.mass"] * (ratio * w_s) ** 2
+    for derived, damping in DERIVED.items():
+        if derived.endswith("damping_ratio") and derived in merged:
+            zeta = merged[derived]
+            if zeta < 0:
+                raise chk.error(f"{origin[derived]} {derived} = {zeta!r}", "must be >= 0")
+            k, m = PAIRS[damping]
+            p[damping] = 2.0 * zeta * math.sqrt(max(p[k], 0.0) * p[m])
+    try:
+        kernel.validate(p)
+    except kernel.ParameterError as err:
+        where = origin.get(err.name, "[model]")
+        raise chk.error(f"{where} {err.name} = {err.value!r}",
+                        "must be " + str(err).split("it must be ", 1)[-1]) from None
+    return p, merged
+
+
+# ----------------------------------------------------------------------------------------------
+# Ground motion
+# ----------------------------------------------------------------------------------------------
+
+MOTION_KEYS = {
+    "record": {"record", "format", "dt", "units"},
+    "harmonic": {"amplitude", "frequency", "duration", "dt", "ramp", "phase"},
+    "sine_sweep": {"amplitude", "start_frequency", "end_frequency", "duration", "dt", "method",
+                   "ramp"},
+    "white_noise": {"rms", "duration", "dt", "seed", "envelope"},
+    "kanai_tajimi": {"s0", "omega_g", "zeta_g", "duration", "dt", "seed", "envelope"},
+}
+COMMON_MOTION_KEYS = {"type", "scale", "scale_to_pga", "start", "end", "pad_zeros"}
+
+
+def find_file(path, name):
+    """A data file named in a scenario: relative to the scenario's folder, then its parent,
+    then the current folder."""
+    p = Path(name)
+    if p.is_absolute():
+        return p
+    for base in (path.parent, path.parent.parent, Path.cwd()):
+        if (base / p).exists():
+            return base / p
+    return path.parent / p
+
+
+def _envelope(chk, table, where):
+    if "envelope" not in table:
+        return None
+    env = table["envelope"]
+    if not isinstance(env, dict):
+        raise chk.error(where, '"envelope" must be a table {rise, strong, decay}')
+    chk.keys(env, f"{where[:-1]}.envelope]", {"rise", "strong", "decay"},
+             required=("rise", "strong", "decay"))
+    return tuple(chk.number(env, f"{where[:-1]}.envelope]", k, minimum=0.0)
+                 for k in ("rise", "strong", "decay"))
+
+
+def ground_motion(chk, table):
+    where = "[ground_motion]"
+    kind = chk.string(table, where, "type", "record" if "record" in table else None,
+                      choices=set(MOTION_KEYS))
+    chk.keys(table, where, MOTION_KEYS[kind] | COMMON_MOTION_KEYS)
+    if kind == "record":
+        name = chk.string(table, where, "record")
+        path = find_file(chk.path, name)
+        units = table.get("units")
+        if units is not None:
+            chk.string(table, where, "units", choices=set(UNITS))
+        dt = chk.number(table, where, "dt", positive=True) if "dt" in table else None
+        fmt = chk.string(table, where, "format", "", choices={"", "csv", "at2", "column"})
+        try:
+            rec = read_record(path, fmt or None, dt=dt, units=units)
+        except RecordError as err:
+            raise chk.error(f"{where} record = {name!r}", str(err)) from None
+    else:
+        dt = chk.number(table, where, "dt", positive=True)
+        duration = chk.number(table, where, "duration", positive=True)
+        if kind == "harmonic":
+            rec = motion.harmonic(chk.number(table, where, "amplitude"),
+                                  chk.number(table, where, "frequency", positive=True),
+                                  duration, dt, chk.number(table, where, "ramp", 0.0, minimum=0),
+                                  chk.number(table, where, "phase", 0.0))
+        elif kind == "sine_sweep":
+            rec = motion.sine_sweep(chk.number(table, where, "amplitude"),
+                                    chk.number(table, where, "start_frequency", positive=True),
+                                    chk.number(table, where, "end_frequency", positive=True),
+                                    duration, dt,
+                                    chk.string(table, where, "method", "log",
+                                               choices={"log", "linear"}),
+                                    chk.number(table, where, "ramp", 0.0, minimum=0))
+        elif kind == "white_noise":
+            rec = motion.white_noise(chk.number(table, where, "rms", positive=True), duration,
+                                     dt, chk.integer(table, where, "seed", 0, minimum=0),
+                                     _envelope(chk, table, where))
+        else:
+            rec = motion.kanai_tajimi(chk.number(table, where, "s0", positive=True),
+                                      chk.number(table, where, "omega_g", positive=True),
+                                      chk.number(table, where, "zeta_g", positive=True),
+                                      duration, dt,
+                                      chk.integer(table, where, "seed", 0, minimum=0),
+                                      _envelope(chk, table, where))
+    if "start" in table or "end" in table:
+        start = chk.number(table, where, "start", float(rec.time[0]), minimum=0.0)
+        end = chk.number(table, where, "end", float(rec.time[-1]))
+        if end <= start:
+            raise chk.error(f"{where} end = {end!r}", f"must be after start = {start!r}")
+        try:
+            rec = rec.window(start, end)
+        except RecordError as err:
+            raise chk.error(where, str(err)) from None
+    if "scale" in table and "scale_to_pga" in table:
+        raise chk.error(where, 'give "scale" or "scale_to_pga", not both')
+    if "scale_to_pga" in table:
+        target = chk.number(table, where, "scale_to_pga", positive=True)
+        if rec.pga == 0:
+            raise chk.error(f"{where} scale_to_pga = {target!r}", "the motion is all zeros")
+        rec = rec.scaled(target / rec.pga)
+    elif "scale" in table:
+        rec = rec.scaled(chk.number(table, where, "scale"))
+    pad = table.get("pad_zeros", False)
+    if not isinstance(pad, bool):
+        raise chk.error(f"{where} pad_zeros = {pad!r}", "expected true or false")
+    info = {"type": kind, "source": rec.source, "description": rec.description,
+            "file_units": rec.units, "scale_factor": rec.scale, "pga_m_s2": rec.pga,
+            "dt_s": rec.dt, "duration_s": rec.duration, "samples": len(rec.time),
+            "pad_zeros": pad, "notes": rec.notes}
+    if kind == "harmonic":
+        info["frequency_rad_s"] = float(table["frequency"])
+    return rec, info, pad
+
+
+def input_at(record, times, pad):
+    """The ground acceleration at communication points: linear interpolation of the record
+    (what fmpy does with an input table), zero after the record's end if padded."""
+    t = record.time
+    a = np.interp(times, t, record.accel)
+    if pad:
+        a[times > t[-1] + 1e-9 * record.dt] = 0.0
+    return a
+
+
+# ----------------------------------------------------------------------------------------------
+# The whole file
+# ----------------------------------------------------------------------------------------------
+
+TOP_KEYS = {"scenario", "model", "ground_motion", "simulation", "case", "expect",
+            "frequency_response"}
+SIMULATION_KEYS = {"stop_time", "step", "integrator", "substeps", "outputs"}
+EXPECT_KEYS = {"case", "output", "stat", "min", "max", "after", "why"}
+STATS = {"peak", "peak_time", "rms", "steady_amplitude", "transmissibility_max_error"}
+
+
+def load(path):
+    """Parse and validate a scenario file."""
+    path = Path(path)
+    chk = _Checker(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such scenario file") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ScenarioError(f"{path}: cannot be read ({err})") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{path}: invalid TOML: {err}") from None
+    chk.keys(data, "top level", TOP_KEYS)
+
+    meta = chk.table(data, "top level", "scenario")
+    chk.keys(meta, "[scenario]", {"name", "description"})
+    name = chk.string(meta, "[scenario]", "name", path.stem)
+    if not name or any(c in name for c in '/\\:*?"<>|') or name.startswith("."):
+        raise chk.error(f"[scenario] name = {name!r}", "must be usable as a folder name")
+    description = chk.string(meta, "[scenario]", "description", "")
+
+    model = model_layer(chk, chk.table(data, "top level", "model"), "[model]")
+    sim = chk.table(data, "top level", "simulation")
+    chk.keys(sim, "[simulation]", SIMULATION_KEYS)
+    sim_params = model_layer(chk, {k: sim[k] for k in ("integrator", "substeps") if k in sim},
+                             "[simulation]")
+    outputs = sim.get("outputs", DEFAULT_OUTPUTS)
+    if not (isinstance(outputs, list) and outputs and all(isinstance(o, str) for o in outputs)):
+        raise chk.error(f"[simulation] outputs = {outputs!r}", "expected a list of output names")
+    for o in outputs:
+        if o not in OUTPUT_UNITS:
+            close = difflib.get_close_matches(o, sorted(OUTPUT_UNITS), n=1)
+            hint = f' (did you mean "{close[0]}"?)' if close else ""
+            raise chk.error(f"[simulation] outputs", f'unknown output "{o}"{hint}')
+
+    raw_cases = data.get("case", [{"name": "default"}])
+    if not isinstance(raw_cases, list) or not all(isinstance(c, dict) for c in raw_cases):
+        raise chk.error("[[case]]", "cases must be written as [[case]] tables")
+    cases, seen = [], set()
+    for i, raw in enumerate(raw_cases, start=1):
+        raw = dict(raw)
+        where = f"[[case]] #{i}"
+        if "name" not in raw:
+            raise chk.error(where, 'missing required key "name"')
+        cname = chk.string(raw, where, "name")
+        if cname in seen:
+            raise chk.error(f"{where} name = {cname!r}", "duplicate case name")
+        seen.add(cname)
+        where = f'[[case]] "{cname}"'
+        raw.pop("name")
+        raw.pop("description", None)
+        layer = model_layer(chk, raw, where)
+        params, merged = resolve_parameters(chk, [("[simulation]", sim_params), ("[model]", model),
+                                                  (where, layer)])
+        cases.append(Case(cname, params, merged))
+
+    fr = None
+    if "frequency_response" in data:
+        fr = frequency_response(chk, chk.table(data, "top level", "frequency_response"))
+        if "ground_motion" in data:
+            raise chk.error("[ground_motion]", "a [frequency_response] scenario makes its own "
+                            "harmonic motions; remove [ground_motion]")
+        scenario = Scenario(path, name, description, cases, list(outputs), step=0.0,
+                            stop_time=fr.settle + fr.measure, frequency_response=fr)
+    else:
+        if "ground_motion" not in data:
+            raise chk.error("top level", "missing [ground_motion] table")
+        rec, info, pad = ground_motion(chk, chk.table(data, "top level", "ground_motion"))
+        step = chk.number(sim, "[simulation]", "step", rec.dt, positive=True)
+        stop = chk.number(sim, "[simulation]", "stop_time", float(rec.time[-1]), positive=True)
+        if stop > rec.time[-1] + 1e-9 * rec.dt and not pad:
+            raise chk.error(f"[simulation] stop_time = {stop!r}",
+                            f"is past the end of the ground motion ({rec.time[-1]:g} s); set "
+                            "[ground_motion] pad_zeros = true to continue with zero input")
+        n = int(round(stop / step))
+        if n < 1:
+            raise chk.error(f"[simulation] stop_time = {stop!r}", f"is shorter than one step "
+                            f"({step!r} s)")
+        if not math.isclose(n * step, stop, rel_tol=1e-9, abs_tol=1e-12):
+            raise chk.error(f"[simulation] stop_time = {stop!r}",
+                            f"is not a whole number of steps of {step!r} s")
+        scenario = Scenario(path, name, description, cases, list(outputs), step, n * step,
+                            rec, info)
+
+    raw_expect = data.get("expect", [])
+    if isinstance(raw_expect, dict):
+        raw_expect = [raw_expect]
+    if not isinstance(raw_expect, list) or not all(isinstance(e, dict) for e in raw_expect):
+        raise chk.error("[[expect]]", "expectations must be written as [[expect]] tables")
+    for i, e in enumerate(raw_expect, start=1):
+        where = f"[[expect]] #{i}"
+        chk.keys(e, where, EXPECT_KEYS, required=("output",))
+        case = chk.string(e, where, "case", cases[0].name)
+        if case not in seen:
+            raise chk.error(f"{where} case = {case!r}", f"no such case (cases: {sorted(seen)})")
+        output = chk.string(e, where, "output")
+        if output not in OUTPUT_UNITS:
+            close = difflib.get_close_matches(output, sorted(OUTPUT_UNITS), n=1)
+            hint = f' (did you mean "{close[0]}"?)' if close else ""
+            raise chk.error(f"{where} output = {output!r}", f"unknown output{hint}")
+        if output not in outputs:
+            raise chk.error(f"{where} output = {output!r}", "is not in [simulation] outputs")
+        stat = chk.string(e, where, "stat", "peak", choices=STATS)
+        if ("min" not in e) and ("max" not in e):
+            raise chk.error(where, 'give "min", "max" or both')
+        low = chk.number(e, where, "min", -math.inf) if "min" in e else -math.inf
+        high = chk.number(e, where, "max", math.inf) if "max" in e else math.inf
+        if low > high:
+            raise chk.error(f"{where} min = {low!r}", f"is above max = {high!r}")
+        after = chk.number(e, where, "after", 0.0, minimum=0.0)
+        why = chk.string(e, where, "why", "")
+        scenario.expectations.append(Expectation(case, output, stat, low, high, after, why))
+    return scenario
+
+
+def frequency_response(chk, table):
+    where = "[frequency_response]"
+    chk.keys(table, where, {"frequencies", "amplitude", "settle", "measure",
+                            "points_per_period", "max_step"}, required=("frequencies",))
+    freqs = table["frequencies"]
+    if isinstance(freqs, dict):
+        fw = f"{where[:-1]}.frequencies]"
+        chk.keys(freqs, fw, {"from", "to", "count", "spacing"}, required=("from", "to", "count"))
+        lo = chk.number(freqs, fw, "from", positive=True)
+        hi = chk.number(freqs, fw, "to", positive=True)
+        count = chk.integer(freqs, fw, "count", 2, minimum=2)
+        spacing = chk.string(freqs, fw, "spacing", "log", choices={"log", "linear"})
+        if hi <= lo:
+            raise chk.error(f"{fw} to = {hi!r}", f"must be above from = {lo!r}")
+        values = np.geomspace(lo, hi, count) if spacing == "log" else np.linspace(lo, hi, count)
+    elif isinstance(freqs, list) and freqs:
+        values = np.array([chk.number({"frequencies": f}, where, "frequencies", positive=True)
+                           for f in freqs])
+    else:
+        raise chk.error(f"{where} frequencies = {freqs!r}",
+                        "expected a list of rad/s or a table {from, to, count, spacing}")
+    return FrequencyResponse(
+        values, chk.number(table, where, "amplitude", 1.0, positive=True),
+        chk.number(table, where, "settle", 150.0, positive=True),
+        chk.number(table, where, "measure", 10.0, positive=True),
+        chk.integer(table, where, "points_per_period", 50, minimum=8),
+        chk.number(table, where, "max_step", 0.02, positive=True))
