@@ -82,6 +82,7 @@ class Scenario:
     motion_info: dict = field(default_factory=dict)
     expectations: list = field(default_factory=list)
     frequency_response: FrequencyResponse = None
+    sweep: dict = None        # the raw [sweep] table; isofmu.sweep validates it
 
 
 # ----------------------------------------------------------------------------------------------
@@ -359,7 +360,7 @@ def input_at(record, times, pad):
 # ----------------------------------------------------------------------------------------------
 
 TOP_KEYS = {"scenario", "model", "ground_motion", "simulation", "case", "expect",
-            "frequency_response"}
+            "frequency_response", "sweep"}
 SIMULATION_KEYS = {"stop_time", "step", "integrator", "substeps", "outputs"}
 EXPECT_KEYS = {"case", "output", "stat", "min", "max", "after", "why"}
 STATS = {"peak", "peak_time", "rms", "steady_amplitude", "transmissibility_max_error"}
@@ -449,6 +450,8 @@ def load(path):
         scenario = Scenario(path, name, description, cases, list(outputs), step, n * step,
                             rec, info)
 
+    if "sweep" in data:
+        scenario.sweep = chk.table(data, "top level", "sweep")
     raw_expect = data.get("expect", [])
     if isinstance(raw_expect, dict):
         raw_expect = [raw_expect]
