@@ -1,4 +1,4 @@
-"""Command line: ``isofmu <command>`` (run, modal)."""
+"""Command line: ``isofmu <command>`` (run, sweep, design, modal)."""
 
 import argparse
 import sys
@@ -33,6 +33,11 @@ def _run(args):
         scenario = load(path)
     except (ScenarioError, RecordError) as err:
         return _error(err)
+    if scenario.sweep is not None:  # a sweep scenario: run its sweep with the defaults
+        args.workers = args.scheduler = None
+        args.resume = False
+        args.scenario = str(path)
+        return _sweep(args)
     out = Path(args.out) if args.out else Path("results") / scenario.name
     if out.exists() and not out.is_dir():
         return _error(f"--out {out}: exists and is not a folder")
@@ -58,6 +63,112 @@ def _run(args):
     return 0
 
 
+def _load_or_error(path):
+    from .records import RecordError
+    from .scenario import ScenarioError, load
+    try:
+        return load(path), None
+    except (ScenarioError, RecordError) as err:
+        return None, _error(err)
+
+
+def _sweep(args):
+    from .build import DEFAULT_FMU, ensure_built
+    from .records import RecordError
+    from .runner import FmuError
+    from .scenario import ScenarioError
+    from .sweep import format_summary, run_sweep
+
+    scenario, code = _load_or_error(Path(args.scenario))
+    if scenario is None:
+        return code
+    if scenario.sweep is None:
+        return _error(f"{args.scenario}: has no [sweep] table (use 'isofmu run' for a single "
+                      "run)")
+    if args.workers is not None and args.workers < 1:
+        return _error(f"--workers {args.workers}: must be at least 1")
+    fmu = Path(args.fmu) if args.fmu else ensure_built(DEFAULT_FMU)
+    if not fmu.is_file():
+        return _error(f"--fmu {fmu}: no such file")
+    out = Path(args.out) if args.out else Path("results") / scenario.name
+    try:
+        summary = run_sweep(scenario, fmu, out, workers=args.workers, scheduler=args.scheduler,
+                            resume=args.resume, quiet=args.quiet)
+    except (ScenarioError, RecordError) as err:
+        return _error(err)
+    except FmuError as err:
+        print(f"isofmu: the FMU failed: {err}", file=sys.stderr)
+        return 3
+    except OSError as err:  # e.g. no Dask scheduler at that address
+        return _error(f"--scheduler {args.scheduler}: {err}")
+    print(format_summary(summary))
+    print(f"results in {out}/: sweep.csv, summary.json, sweep.png")
+    if args.check and not all(e["passed"] for e in summary["expectations"]):
+        print("isofmu: an expectation failed", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _parse_value(text):
+    import tomllib
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _design(args):
+    from . import kernel
+    from .scenario import ScenarioError, _Checker, model_layer, resolve_parameters
+
+    layers = []
+    where_file = Path(args.scenario) if args.scenario else Path("command line")
+    if args.scenario:
+        scenario, code = _load_or_error(where_file)
+        if scenario is None:
+            return code
+        layers.append((f'[[case]] "{scenario.cases[0].name}"', scenario.cases[0].overrides))
+    chk = _Checker(where_file)
+    given = {}
+    for item in args.param or []:
+        if "=" not in item:
+            return _error(f"--param {item!r}: expected NAME=VALUE")
+        name, value = item.split("=", 1)
+        given[name.strip()] = _parse_value(value.strip())
+    try:
+        layers.append(("--param", model_layer(chk, given, "--param")))
+        p, _ = resolve_parameters(chk, layers)
+    except ScenarioError as err:
+        return _error(err)
+    calc = dict(zip([c[0] for c in kernel.CALCULATED], kernel.calculated_parameters(p)))
+    n = 2 if p["fixed_base"] else 3
+    print(f"natural frequencies (eq. 22.12): " +
+          ", ".join(f"{calc[f'natural_frequency[{i}]']:.4f}" for i in range(1, n + 1)) +
+          f" rad/s ({'fixed base' if p['fixed_base'] else 'isolated'})")
+    print(f"isolation frequency estimate (eq. 22.13): {calc['isolation_frequency_estimate']:.4f}"
+          " rad/s")
+    print(f"w_e = {calc['equipment.frequency']:.4f}, w_s = {calc['structure.frequency']:.4f}, "
+          f"w_b = {calc['bearing.frequency']:.4f} rad/s")
+    ratio, crit = calc["equipment_frequency_ratio"], calc["critical_frequency_ratio"]
+    w_s = calc["structure.frequency"]
+    tuning = calc["isolation_frequency_estimate"] / w_s  # the building on its bearings, eq. 22.13
+    print(f"equipment frequency ratio w_e/w_s = {ratio:.4f}")
+    print(f"critical ratio (eq. 22.26) = {crit:.4f}; tuning ratio w_1/w_s = {tuning:.4f} "
+          f"(w_1 by eq. 22.13: the equipment resonates with the isolated building)")
+    k_max = p["equipment.mass"] * (crit * w_s) ** 2
+    if ratio <= crit:
+        print(f"SATISFIED: w_e/w_s = {ratio:.4f} <= {crit:.4f}, margin {crit / ratio - 1:.1%} "
+              f"(the equipment mounting may stiffen up to k_e = {k_max:.4g} N/m)")
+    else:
+        print(f"NOT SATISFIED: w_e/w_s = {ratio:.4f} > {crit:.4f} ({ratio / crit:.3g} times the "
+              f"critical ratio); to isolate the equipment, k_e <= {k_max:.4g} N/m (now "
+              f"{p['equipment.stiffness']:.4g} N/m)")
+    if abs(ratio / tuning - 1) < 0.15:
+        print(f"WARNING: w_e/w_s is within 15 % of the tuning ratio {tuning:.4f}: the equipment "
+              "resonates with the isolated building (Fig. 22.14's peak)")
+    return 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="isofmu", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -69,6 +180,24 @@ def main(argv=None):
                    help="exit with 1 if an [[expect]] bound is not met")
     p.add_argument("--fmu", help="FMU to run (default: dist/, built if missing or stale)")
     p.set_defaults(func=_run)
+    p = sub.add_parser("sweep", help="a scenario over a grid of parameters (its [sweep] table)")
+    p.add_argument("scenario", help="scenario TOML file with a [sweep] table")
+    p.add_argument("--workers", type=int, help="local worker processes (default: CPU count)")
+    p.add_argument("--scheduler", help="address of a Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--out", help="output folder (default results/<scenario name>/)")
+    p.add_argument("--resume", action="store_true", help="skip points already finished")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--check", action="store_true",
+                   help="exit with 1 if a [[sweep.expect]] bound is not met")
+    p.add_argument("--fmu", help="FMU to run (default: dist/, built if missing or stale)")
+    p.set_defaults(func=_sweep)
+    p = sub.add_parser("design", help="check the equipment against the design guideline "
+                                      "(eq. 22.26)")
+    p.add_argument("scenario", nargs="?", help="scenario file (its [model] and first case)")
+    p.add_argument("--param", action="append", metavar="NAME=VALUE",
+                   help="parameter by FMU name or derived key, e.g. "
+                        "equipment.frequency_ratio=0.15 (repeatable)")
+    p.set_defaults(func=_design)
     p = sub.add_parser("modal", help="natural frequencies and design quantities (Table 22.2)")
     p.add_argument("--fixed-base", action="store_true")
     p.set_defaults(func=_modal)

@@ -115,12 +115,12 @@ def fmu_info(fmu):
 class Progress:
     """tqdm bar over all steps of a run, shown only if the run lasts more than about a second."""
 
-    def __init__(self, total, quiet, desc):
+    def __init__(self, total, quiet, desc, unit="step"):
         self.bar = None
         if not quiet:
             from tqdm import tqdm
-            self.bar = tqdm(total=total, delay=1.0, unit="step", unit_scale=True, desc=desc,
-                            leave=False)
+            self.bar = tqdm(total=total, delay=1.0, unit=unit, unit_scale=unit == "step",
+                            desc=desc, leave=False)
 
     def __call__(self, n):
         if self.bar is not None:

@@ -15,6 +15,11 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.fmi1 import calloc, free
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+#: outputs whose running maximum of |value| the FMU itself keeps
+RUNNING_PEAKS = {"equipment.acceleration": "equipment.peak_acceleration",
+                 "structure.acceleration": "structure.peak_acceleration",
+                 "base.acceleration": "base.peak_acceleration",
+                 "base.displacement": "base.peak_displacement"}
 
 
 class FmuError(RuntimeError):
@@ -51,9 +56,12 @@ class FmuRunner:
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
         self._raw = {name: getattr(self.fmu.dll, name) for name in
                      ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")}
-        self._raw["fmi2SetReal"].argtypes = self._raw["fmi2GetReal"].argtypes = [
+        self._raw["fmi2SetReal"].argtypes = [
             ctypes.c_void_p, ctypes.POINTER(fmi2ValueReference), ctypes.c_size_t,
             ctypes.POINTER(fmi2Real)]
+        self._raw["fmi2GetReal"].argtypes = [  # values: an address inside a result array
+            ctypes.c_void_p, ctypes.POINTER(fmi2ValueReference), ctypes.c_size_t,
+            ctypes.c_void_p]
         self._raw["fmi2DoStep"].argtypes = [ctypes.c_void_p, fmi2Real, fmi2Real, ctypes.c_int]
         for f in self._raw.values():
             f.restype = ctypes.c_int
@@ -99,33 +107,48 @@ class FmuRunner:
         """Drive a fresh run with ``accel[n]`` held over step n; returns an array of shape
         (len(accel) + 1, len(outputs)): the outputs at t_0 and after every step.
         ``progress(k)`` is called after every k more steps."""
+        n, m = len(accel), len(outputs)
+        out_vrs = (fmi2ValueReference * m)(*[self.vr(o) for o in outputs])
+        result = (fmi2Real * ((n + 1) * m))()  # fmi2GetReal writes each row in place
+        base, row = ctypes.addressof(result), ctypes.sizeof(fmi2Real) * m
+        get_real, comp = self._raw["fmi2GetReal"], self.fmu.component
+
+        def record(i):
+            get_real(comp, out_vrs, m, base + i * row)
+        self._drive(accel, step, params, start_time, progress, record)
+        return np.frombuffer(result, dtype=np.float64).reshape(n + 1, m).copy()
+
+    def peaks(self, accel, step, outputs, params=None, start_time=0.0):
+        """max |output| of a fresh run, read from the FMU's running peaks (every communication
+        point and internal substep) at the end where the FMU tracks the output, else from the
+        outputs at every communication point."""
+        tracked = {o: RUNNING_PEAKS[o] for o in outputs if o in RUNNING_PEAKS}
+        if len(tracked) < len(outputs):
+            return np.max(np.abs(self.run(accel, step, outputs, params, start_time)), axis=0)
+        self._drive(accel, step, params, start_time, None, None)
+        return np.array(self.fmu.getReal([self.vr(tracked[o]) for o in outputs]))
+
+    def _drive(self, accel, step, params, start_time, progress, record):
         n = len(accel)
         self.initialize(params, start_time, start_time + n * step)
-        out_vrs = (fmi2ValueReference * len(outputs))(*[self.vr(o) for o in outputs])
         in_vr = (fmi2ValueReference * 1)(self.vr("ground_acceleration"))
         value = (fmi2Real * 1)()
-        buf = (fmi2Real * len(outputs))()
-        result = np.empty((n + 1, len(outputs)))
-        set_real, get_real, do_step = (self._raw[k] for k in
-                                       ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"))
+        set_real, do_step = self._raw["fmi2SetReal"], self._raw["fmi2DoStep"]
         comp = self.fmu.component
-        m = len(outputs)
-        status = get_real(comp, out_vrs, m, buf)
-        result[0] = buf
-        accel = np.asarray(accel, dtype=float).tolist()
-        for i in range(n):
-            value[0] = accel[i]
+        if record is not None:
+            record(0)
+        for i, u in enumerate(np.asarray(accel, dtype=float).tolist()):
+            value[0] = u
             set_real(comp, in_vr, 1, value)
             status = do_step(comp, start_time + i * step, step, 1)
             if status > 1:
                 raise FmuError("fmi2DoStep", status, list(self.messages))
-            get_real(comp, out_vrs, m, buf)
-            result[i + 1] = buf
+            if record is not None:
+                record(i + 1)
             if progress is not None and (i + 1) % 1024 == 0:
                 progress(1024)
         if progress is not None and n % 1024:
             progress(n % 1024)
-        return result
 
     def do_step_status(self, t, h):
         """fmi2DoStep without fmpy's status check: returns the raw fmi2Status."""

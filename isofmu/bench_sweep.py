@@ -1,0 +1,37 @@
+"""Sweep benchmark: ``python -m isofmu.bench_sweep`` runs the 200-point Fig. 22.14 sweep with 1
+and 2 local workers and prints wall time, points per second and FMU steps per second (numbers,
+not a pass/fail test; the target is under 5 s wall on a 2-core machine)."""
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+from .build import ensure_built
+from .scenario import ROOT, load
+from .sweep import run_sweep
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default=str(ROOT / "scenarios" /
+                                                  "fig22_14_frequency_ratio.toml"))
+    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    args = parser.parse_args(argv)
+    fmu = ensure_built()
+    scenario = load(args.scenario)
+    print(f"{scenario.name}: El Centro, {int(round(scenario.stop_time / scenario.step))} "
+          f"steps per point")
+    for workers in args.workers:
+        with tempfile.TemporaryDirectory() as out:
+            t0 = time.perf_counter()
+            s = run_sweep(scenario, fmu, Path(out), workers=workers, quiet=True)
+            total = time.perf_counter() - t0
+        steps = s["points"] * s["steps_per_point"]
+        print(f"  {workers} worker(s): {s['points']} points in {total:.2f} s wall "
+              f"(points {s['wall_time_s']:.2f} s, rest: set-up, CSV, plot): "
+              f"{s['points'] / total:.1f} points/s, {steps / total / 1e3:.0f} k FMU steps/s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,462 @@
+"""``isofmu sweep``: a scenario run over a grid of parameter values, in parallel.
+
+Every point is a full FMU run. Local worker processes each instantiate the FMU once and reset it
+between points (fmpy's efficient-loop pattern); ``--scheduler`` runs the same points on a Dask
+distributed cluster, with the FMU file shipped to the workers. Finished points are appended to
+``sweep.partial.csv`` as they complete, so an interrupted sweep keeps them and ``--resume``
+skips them; the final ``sweep.csv`` is written sorted by point, so it is the same whatever the
+executor.
+"""
+
+import csv
+import hashlib
+import io
+import itertools
+import json
+import math
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from . import kernel
+from .run import Progress, fmu_info, save_figure, write_text
+from .scenario import (DERIVED, MODEL_KEYS, OUTPUT_UNITS, ScenarioError, _Checker, input_at,
+                       model_layer, resolve_parameters)
+
+PARTIAL = "sweep.partial.csv"
+
+
+@dataclass
+class Axis:
+    name: str
+    values: list
+    log: bool
+
+
+@dataclass
+class Point:
+    index: int
+    case: str
+    values: tuple     # one per axis
+    params: dict      # every FMU parameter
+
+
+# ----------------------------------------------------------------------------------------------
+# Definition
+# ----------------------------------------------------------------------------------------------
+
+SWEEP_EXPECT_STATS = {"argmax", "max", "first_crossing"}
+
+
+def axes_of(scenario):
+    """The [sweep] table: parameter name -> list, or {spacing = log/linear, from, to, count}."""
+    chk = _Checker(scenario.path)
+    table = _flatten_axes(dict(scenario.sweep or {}))
+    if not table:
+        raise chk.error("[sweep]", "missing: a sweep needs at least one parameter")
+    expect = table.pop("expect", [])
+    axes = []
+    for name, spec in table.items():
+        where = f"[sweep] {name}"
+        if name not in MODEL_KEYS:
+            chk.keys({name: 0}, "[sweep]", MODEL_KEYS)
+        if isinstance(spec, dict):
+            chk.keys(spec, where, {"from", "to", "count", "spacing"},
+                     required=("from", "to", "count"))
+            spacing = chk.string(spec, where, "spacing", "linear", choices={"log", "linear"})
+            lo = chk.number(spec, where, "from", positive=spacing == "log")
+            hi = chk.number(spec, where, "to", positive=spacing == "log")
+            count = chk.integer(spec, where, "count", 2, minimum=1)
+            if hi < lo:
+                raise chk.error(f"{where} to = {hi!r}", f"must not be below from = {lo!r}")
+            values = (np.geomspace(lo, hi, count) if spacing == "log"
+                      else np.linspace(lo, hi, count)).tolist()
+            axes.append(Axis(name, values, spacing == "log"))
+        elif isinstance(spec, list) and spec:
+            values = [model_layer(chk, {name: v}, where)[name] for v in spec]
+            axes.append(Axis(name, values, False))
+        else:
+            raise chk.error(f"{where} = {spec!r}", "expected a list of values or a table "
+                            "{from, to, count, spacing}")
+    return axes, _sweep_expectations(chk, scenario, axes, expect)
+
+
+def _flatten_axes(table, prefix=""):
+    """TOML dotted keys nest: equipment.frequency_ratio = {from = ...} arrives as
+    {"equipment": {"frequency_ratio": {...}}}. Flatten down to the axis specifications."""
+    flat = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and not ({"from", "to", "count", "spacing"} & set(value)) \
+                and name != "expect":
+            flat.update(_flatten_axes(value, name + "."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def _sweep_expectations(chk, scenario, axes, raw):
+    if isinstance(raw, dict):
+        raw = [raw]
+    out = []
+    for i, e in enumerate(raw, start=1):
+        where = f"[[sweep.expect]] #{i}"
+        if not isinstance(e, dict):
+            raise chk.error(where, "expected a table")
+        chk.keys(e, where, {"case", "output", "stat", "other", "min", "max", "why"},
+                 required=("output", "stat"))
+        stat = chk.string(e, where, "stat", choices=SWEEP_EXPECT_STATS)
+        if len(axes) != 1:
+            raise chk.error(where, f"stat {stat!r} needs a sweep over one parameter")
+        case = chk.string(e, where, "case", scenario.cases[0].name)
+        if case not in {c.name for c in scenario.cases}:
+            raise chk.error(f"{where} case = {case!r}", "no such case")
+        output = chk.string(e, where, "output")
+        if output not in scenario.outputs:
+            raise chk.error(f"{where} output = {output!r}", "is not in [simulation] outputs")
+        other = None
+        if stat == "first_crossing":
+            other = chk.string(e, where, "other")
+            if other not in scenario.outputs:
+                raise chk.error(f"{where} other = {other!r}", "is not in [simulation] outputs")
+        if "min" not in e and "max" not in e:
+            raise chk.error(where, 'give "min", "max" or both')
+        out.append({"case": case, "output": output, "stat": stat, "other": other,
+                    "min": chk.number(e, where, "min") if "min" in e else -math.inf,
+                    "max": chk.number(e, where, "max") if "max" in e else math.inf,
+                    "why": chk.string(e, where, "why", "")})
+    return out
+
+
+def points_of(scenario, axes):
+    """Every (grid point, case), with its parameters resolved and validated up front."""
+    chk = _Checker(scenario.path)
+    points = []
+    grid = list(itertools.product(*[a.values for a in axes]))
+    for case in scenario.cases:
+        for values in grid:
+            layer = {a.name: v for a, v in zip(axes, values)}
+            where = "[sweep] point " + ", ".join(f"{k} = {v:.6g}" if isinstance(v, float)
+                                                 else f"{k} = {v!r}" for k, v in layer.items())
+            params, _ = resolve_parameters(chk, [("[case]", case.overrides), (where, layer)])
+            points.append(Point(len(points), case.name, tuple(values), params))
+    return points
+
+
+def fingerprint(scenario, axes, fmu_guid):
+    """Identifies the sweep's results: the scenario text, the axes and the FMU."""
+    h = hashlib.sha256(Path(scenario.path).read_bytes())
+    h.update(json.dumps([[a.name, a.values] for a in axes]).encode())
+    h.update(str(fmu_guid).encode())
+    return h.hexdigest()[:16]
+
+
+# ----------------------------------------------------------------------------------------------
+# Workers: one FMU instance per process, reset between points
+# ----------------------------------------------------------------------------------------------
+
+_WORKER = {}
+
+
+def _worker_init(fmu_path, accel, step, outputs):
+    from .runner import FmuRunner
+    _WORKER.clear()
+    _WORKER.update(runner=FmuRunner(fmu_path, instance_name=f"sweep{os.getpid()}"),
+                   accel=np.asarray(accel), step=step, outputs=list(outputs))
+
+
+def _worker_run(index, params):
+    w = _WORKER
+    return index, w["runner"].peaks(w["accel"], w["step"], w["outputs"], params=params).tolist()
+
+
+def _dask_run(index, params, fmu_bytes, guid, accel, step, outputs):
+    """A Dask task: the FMU arrives as bytes, is written once per worker process and loaded
+    once; later tasks on that worker reuse the instance."""
+    key = (guid, step, len(accel), tuple(outputs))
+    if _WORKER.get("key") != key:
+        import tempfile
+        path = Path(tempfile.gettempdir()) / f"isofmu-{os.getpid()}-{abs(hash(guid))}.fmu"
+        if not path.exists():
+            path.write_bytes(fmu_bytes)
+        if "runner" in _WORKER:
+            _WORKER["runner"].close()
+        _worker_init(path, accel, step, outputs)
+        _WORKER["key"] = key
+    return _worker_run(index, params)
+
+
+def run_local(points, fmu, accel, step, outputs, workers, on_result):
+    if workers <= 1:
+        _worker_init(fmu, accel, step, outputs)
+        try:
+            for p in points:
+                on_result(*_worker_run(p.index, p.params))
+        finally:
+            _WORKER.pop("runner").close()
+        return
+    ctx = get_context("spawn")  # a fresh interpreter per worker: nothing of the parent's FMI state
+    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
+                             initargs=(str(fmu), np.asarray(accel).tolist(), step,
+                                       outputs)) as pool:
+        futures = [pool.submit(_worker_run, p.index, p.params) for p in points]
+        try:
+            for f in as_completed(futures):
+                on_result(*f.result())
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+
+
+def run_dask(points, fmu, accel, step, outputs, scheduler, on_result, client=None):
+    try:
+        from distributed import Client, as_completed as dask_completed
+    except ImportError:
+        raise ScenarioError("--scheduler needs Dask distributed: pip install "
+                            "'isofmu[dask]'") from None
+    own = client is None
+    client = client or Client(scheduler)
+    try:
+        guid = fmu_info(fmu)["guid"]
+        fmu_bytes = client.scatter(Path(fmu).read_bytes(), broadcast=True)
+        accel_f = client.scatter(np.asarray(accel), broadcast=True)
+        futures = [client.submit(_dask_run, p.index, p.params, fmu_bytes, guid, accel_f, step,
+                                 outputs, pure=False) for p in points]
+        for f in dask_completed(futures):
+            on_result(*f.result())
+    finally:
+        if own:
+            client.close()
+
+
+# ----------------------------------------------------------------------------------------------
+# Results
+# ----------------------------------------------------------------------------------------------
+
+def _header(axes, outputs):
+    return (["point", "case"] + [a.name for a in axes] +
+            [f"peak {o} [{OUTPUT_UNITS[o]}]" for o in outputs])
+
+
+def _row(point, peaks):
+    return [point.index, point.case] + [repr(v) if isinstance(v, float) else v
+                                        for v in point.values] + [repr(float(v)) for v in peaks]
+
+
+def read_partial(path, fp, points, n_outputs):
+    """Peaks already computed: {point index: peaks}. A torn last line is ignored."""
+    done = {}
+    if not path.exists():
+        return done
+    lines = path.read_text(encoding="utf-8").splitlines()
+    if not lines or lines[0] != f"# sweep {fp}":
+        raise ScenarioError(f"{path}: was written for another sweep definition or FMU; "
+                            "remove it or run without --resume")
+    for row in csv.reader(lines[2:]):
+        try:
+            index = int(row[0])
+            peaks = [float(x) for x in row[-n_outputs:]]
+        except (ValueError, IndexError):
+            continue
+        if 0 <= index < len(points) and len(row) == 2 + len(points[0].values) + n_outputs \
+                and row[1] == points[index].case:
+            done[index] = peaks
+    return done
+
+
+def findings(scenario, axes, points, peaks):
+    """For a one-parameter sweep: where each output peaks, and the first crossing of the
+    equipment curve with the structure's; the design quantities of eq. 22.13/22.26."""
+    out = {}
+    if len(axes) != 1:
+        return out
+    for case in scenario.cases:
+        idx = [p.index for p in points if p.case == case.name]
+        x = np.array([points[i].values[0] for i in idx], dtype=float)
+        y = {o: np.array([peaks[i][j] for i in idx]) for j, o in enumerate(scenario.outputs)}
+        entry = {}
+        for o in scenario.outputs:
+            k = int(np.argmax(y[o]))
+            entry[o] = {"argmax": float(x[k]), "max": float(y[o][k])}
+        out[case.name] = entry
+        if axes[0].name == "equipment.frequency_ratio":
+            p = points[idx[0]].params
+            w_s = math.sqrt(p["structure.stiffness"] / p["structure.mass"])
+            calc = dict(zip([c[0] for c in kernel.CALCULATED], kernel.calculated_parameters(p)))
+            entry["critical_frequency_ratio"] = calc["critical_frequency_ratio"]
+            # the isolated building's frequency (eq. 22.13), not the equipment's own mode
+            entry["tuning_frequency_ratio"] = calc["isolation_frequency_estimate"] / w_s
+            if {"equipment.acceleration", "structure.acceleration"} <= set(y):
+                entry["equipment_below_structure_up_to"] = first_crossing(
+                    x, y["equipment.acceleration"], y["structure.acceleration"], axes[0].log)
+    return out
+
+
+def first_crossing(x, y, other, log):
+    """Smallest x where y - other changes sign (interpolated linearly, in log x if log)."""
+    d = y - other
+    for i in range(len(x) - 1):
+        if d[i] == 0:
+            return float(x[i])
+        if d[i] * d[i + 1] < 0:
+            u = [math.log(x[i]), math.log(x[i + 1])] if log else [x[i], x[i + 1]]
+            f = d[i] / (d[i] - d[i + 1])
+            v = u[0] + f * (u[1] - u[0])
+            return float(math.exp(v) if log else v)
+    return None
+
+
+def check(expectations, axes, points, peaks, outputs):
+    rows = []
+    for e in expectations:
+        idx = [p.index for p in points if p.case == e["case"]]
+        x = np.array([points[i].values[0] for i in idx], dtype=float)
+        y = np.array([peaks[i][outputs.index(e["output"])] for i in idx])
+        if e["stat"] == "argmax":
+            value = float(x[int(np.argmax(y))])
+        elif e["stat"] == "max":
+            value = float(np.max(y))
+        else:
+            other = np.array([peaks[i][outputs.index(e["other"])] for i in idx])
+            value = first_crossing(x, y, other, axes[0].log)
+        passed = value is not None and e["min"] <= value <= e["max"]
+        rows.append(dict(e, value=value, passed=bool(passed)))
+    return rows
+
+
+def plot(scenario, axes, points, peaks, found, out_dir):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(8.5, 4.8))
+    first = axes[0]
+    for case in scenario.cases:
+        others = list(itertools.product(*[a.values for a in axes[1:]])) or [()]
+        for rest in others:
+            sel = [p for p in points if p.case == case.name and tuple(p.values[1:]) == rest]
+            x = [p.values[0] for p in sel]
+            for j, o in enumerate(scenario.outputs):
+                label = o if len(scenario.cases) == 1 else f"{case.name}: {o}"
+                if rest:
+                    label += " (" + ", ".join(f"{a.name} = {v:g}" for a, v in
+                                              zip(axes[1:], rest)) + ")"
+                ax.plot(x, [peaks[p.index][j] for p in sel], lw=1.2, label=label)
+    if first.log:
+        ax.set_xscale("log")
+    entry = next(iter(found.values()), {})
+    for key, style, text in (("critical_frequency_ratio", "--", "critical ratio (eq. 22.26)"),
+                             ("tuning_frequency_ratio", ":", "ω₁/ω_s (tuning)")):
+        if key in entry:
+            ax.axvline(entry[key], color="k", ls=style, lw=0.9,
+                       label=f"{text} = {entry[key]:.3f}")
+    crossing = entry.get("equipment_below_structure_up_to")
+    if crossing is not None and len(scenario.cases) == 1 and len(axes) == 1:
+        sel = [p for p in points if p.case == scenario.cases[0].name]
+        ys = np.interp(math.log(crossing) if first.log else crossing,
+                       [math.log(p.values[0]) if first.log else p.values[0] for p in sel],
+                       [peaks[p.index][scenario.outputs.index("structure.acceleration")]
+                        for p in sel])
+        ax.plot([crossing], [ys], "kv", ms=7,
+                label=f"equipment drops below structure at {crossing:.3f}")
+    units = {OUTPUT_UNITS[o] for o in scenario.outputs}
+    ax.set_xlabel(first.name + (" (ω_e/ω_s)" if first.name == "equipment.frequency_ratio"
+                                else ""))
+    ax.set_ylabel(f"peak absolute value [{', '.join(sorted(units))}]")
+    ax.set_title(f"{scenario.name}: peaks over {', '.join(a.name for a in axes)}", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return save_figure(fig, out_dir / "sweep.png")
+
+
+def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False, quiet=False,
+              client=None):
+    """Run the sweep; returns the summary dict."""
+    if scenario.frequency_response is not None:
+        raise ScenarioError(f"{scenario.path}: [sweep] works on time-history scenarios, not "
+                            "on a [frequency_response]")
+    axes, expectations = axes_of(scenario)
+    points = points_of(scenario, axes)
+    info = fmu_info(fmu)
+    fp = fingerprint(scenario, axes, info["guid"])
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    partial = out_dir / PARTIAL
+    outputs = scenario.outputs
+    peaks = read_partial(partial, fp, points, len(outputs)) if resume else {}
+    todo = [p for p in points if p.index not in peaks]
+    n = int(round(scenario.stop_time / scenario.step))
+    accel = input_at(scenario.motion, np.arange(n) * scenario.step,
+                     scenario.motion_info["pad_zeros"])
+
+    if not resume or not partial.exists():
+        write_text(partial, f"# sweep {fp}\n" + ",".join(_header(axes, outputs)) + "\n")
+    workers = workers or os.cpu_count() or 1
+    progress = Progress(len(points), quiet, scenario.name, unit="point")
+    progress(len(peaks))
+    t0 = time.perf_counter()
+    with open(partial, "a", encoding="utf-8", newline="") as log:
+        writer = csv.writer(log, lineterminator="\n")
+
+        def on_result(index, values):
+            peaks[index] = values
+            writer.writerow(_row(points[index], values))
+            log.flush()
+            progress(1)
+        try:
+            if scheduler or client is not None:
+                run_dask(todo, fmu, accel, scenario.step, outputs, scheduler, on_result, client)
+            else:
+                run_local(todo, fmu, accel, scenario.step, outputs, workers, on_result)
+        finally:
+            progress.close()
+    wall = time.perf_counter() - t0
+
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(_header(axes, outputs))
+    for p in points:
+        writer.writerow(_row(p, peaks[p.index]))
+    write_text(out_dir / "sweep.csv", buf.getvalue())
+    found = findings(scenario, axes, points, peaks)
+    summary = {
+        "scenario": scenario.name, "file": str(scenario.path), "fmu": info,
+        "axes": [{"name": a.name, "values": a.values, "spacing": "log" if a.log else "linear"}
+                 for a in axes],
+        "cases": [c.name for c in scenario.cases], "outputs": outputs,
+        "points": len(points), "computed_now": len(todo), "resumed": len(points) - len(todo),
+        "executor": f"dask {scheduler or 'client'}" if (scheduler or client) else
+                    f"{min(workers, max(len(todo), 1))} local process(es)",
+        "wall_time_s": wall, "steps_per_point": n, "step_s": scenario.step,
+        "ground_motion": scenario.motion_info, "findings": found,
+        "expectations": check(expectations, axes, points, peaks, outputs),
+    }
+    plot(scenario, axes, points, peaks, found, out_dir)
+    write_text(out_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
+    partial.unlink()
+    return summary
+
+
+def format_summary(s):
+    lines = [f"sweep {s['scenario']}: {s['points']} points ({s['computed_now']} run now, "
+             f"{s['resumed']} resumed) in {s['wall_time_s']:.2f} s on {s['executor']}"]
+    for case, entry in s["findings"].items():
+        for o in s["outputs"]:
+            lines.append(f"  {case}: {o} is largest ({entry[o]['max']:.4g} "
+                         f"{OUTPUT_UNITS[o]}) at {s['axes'][0]['name']} = "
+                         f"{entry[o]['argmax']:.4g}")
+        for key in ("critical_frequency_ratio", "tuning_frequency_ratio",
+                    "equipment_below_structure_up_to"):
+            if key in entry and entry[key] is not None:
+                lines.append(f"  {case}: {key.replace('_', ' ')} = {entry[key]:.4f}")
+    for e in s["expectations"]:
+        mark = "ok  " if e["passed"] else "FAIL"
+        value = "none" if e["value"] is None else f"{e['value']:.5g}"
+        lines.append(f"[{mark}] {e['case']}: {e['stat']} of {e['output']} = {value} "
+                     f"(expected {e['min']:g} .. {e['max']:g})")
+    return "\n".join(lines)

@@ -1,0 +1,241 @@
+"""`isofmu sweep` and `isofmu design`: the Fig. 22.14 study against an independent reference,
+identical results from every executor, resuming an interrupted sweep, and bad input."""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from isofmu import cli, sweep as sweep_module
+from isofmu.scenario import load
+from reference import TABLE_22_2, mck, zoh_response
+
+COARSE = """
+[scenario]
+name = "coarse"
+[model]
+equipment.damping_ratio = 0.05
+[ground_motion]
+record = "{record}"
+scale_to_pga = 3.4155
+[simulation]
+outputs = ["equipment.acceleration", "structure.acceleration", "base.acceleration"]
+[[case]]
+name = "isolated"
+[sweep]
+equipment.frequency_ratio = {{ spacing = "log", from = 0.1, to = 10.0, count = {count} }}
+[[sweep.expect]]
+output = "equipment.acceleration"
+stat = "argmax"
+min = 0.15
+max = 0.35
+why = "Fig. 22.14, on a coarse grid"
+"""
+
+
+def coarse(tmp_path, count=9, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(COARSE.format(record=ROOT / "records" / "elcentro_1940_ns.csv", count=count))
+    return p
+
+
+def sweep(*args):
+    return cli.main(["sweep", *map(str, args)])
+
+
+def reference_peaks(ratio):
+    """scipy-expm peaks for one point, parameters derived here by hand from Table 22.2."""
+    p = dict(TABLE_22_2)
+    w_s = math.sqrt(p["structure.stiffness"] / p["structure.mass"])
+    p["equipment.stiffness"] = p["equipment.mass"] * (ratio * w_s) ** 2
+    p["equipment.damping"] = 2 * 0.05 * math.sqrt(p["equipment.stiffness"] * p["equipment.mass"])
+    data = np.loadtxt(ROOT / "records" / "elcentro_1940_ns.csv", delimiter=",", skiprows=1)
+    a = data[:, 1] * 3.4155 / np.max(np.abs(data[:, 1]))
+    _, _, acc = zoh_response(*mck(p), a[:-1], 0.02)
+    return np.max(np.abs(acc), axis=0)
+
+
+def read_sweep(path):
+    lines = Path(path).read_text().splitlines()
+    return lines[0].split(","), [row.split(",") for row in lines[1:]]
+
+
+def test_coarse_fig22_14_matches_independent_reference(tmp_path, fmu_path, capsys):
+    out = tmp_path / "out"
+    assert sweep(coarse(tmp_path), "--workers", 2, "--quiet", "--check", "--out", out,
+                 "--fmu", fmu_path) == 0
+    header, rows = read_sweep(out / "sweep.csv")
+    assert header == ["point", "case", "equipment.frequency_ratio",
+                      "peak equipment.acceleration [m/s2]", "peak structure.acceleration [m/s2]",
+                      "peak base.acceleration [m/s2]"]
+    assert len(rows) == 9 and [int(r[0]) for r in rows] == list(range(9))
+    for r in rows:
+        ref = reference_peaks(float(r[2]))
+        got = np.array([float(x) for x in r[3:]])
+        assert np.allclose(got, ref, rtol=1e-9, atol=0), (r[2], got, ref)
+    s = json.loads((out / "summary.json").read_text())
+    f = s["findings"]["isolated"]
+    assert f["critical_frequency_ratio"] == pytest.approx(0.16938, abs=1e-5)
+    assert f["tuning_frequency_ratio"] == pytest.approx(2.5135 / 10.4929, abs=1e-4)
+    assert s["expectations"][0]["passed"] and (out / "sweep.png").stat().st_size > 10_000
+    assert not (out / sweep_module.PARTIAL).exists()
+
+
+def test_full_fig22_14_scenario_reproduces_the_handbook(tmp_path, fmu_path):
+    """200 points: the equipment peak lies at 0.23-0.24 (tuning to w_1), and the equipment
+    curve drops below the structure's near 0.16, close to eq. 22.26's 0.169."""
+    out = tmp_path / "fig"
+    assert sweep(ROOT / "scenarios" / "fig22_14_frequency_ratio.toml", "--quiet", "--check",
+                 "--out", out, "--fmu", fmu_path) == 0
+    s = json.loads((out / "summary.json").read_text())
+    f = s["findings"]["isolated"]
+    assert 0.22 <= f["equipment.acceleration"]["argmax"] <= 0.245
+    assert 0.15 <= f["equipment_below_structure_up_to"] <= 0.17
+    assert s["points"] == 200 and all(e["passed"] for e in s["expectations"])
+
+
+def test_local_processes_and_dask_give_identical_results(tmp_path, fmu_path):
+    from distributed import Client, LocalCluster
+    path = coarse(tmp_path, count=6)
+    outs = []
+    for workers in (1, 2):
+        out = tmp_path / f"local{workers}"
+        assert sweep(path, "--workers", workers, "--quiet", "--out", out, "--fmu",
+                     fmu_path) == 0
+        outs.append(out)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        out = tmp_path / "dask"
+        assert sweep(path, "--scheduler", cluster.scheduler_address, "--quiet", "--out", out,
+                     "--fmu", fmu_path) == 0
+        outs.append(out)
+        s = json.loads((out / "summary.json").read_text())
+        assert s["executor"].startswith("dask tcp://")
+    texts = [(o / "sweep.csv").read_text() for o in outs]
+    assert texts[0] == texts[1] == texts[2]
+
+
+def test_resume_finishes_an_interrupted_sweep(tmp_path, fmu_path, monkeypatch):
+    path = coarse(tmp_path, count=8)
+    full = tmp_path / "full"
+    assert sweep(path, "--workers", 1, "--quiet", "--out", full, "--fmu", fmu_path) == 0
+
+    out = tmp_path / "interrupted"
+    real, calls = sweep_module._worker_run, []
+
+    def dying(index, params):
+        if len(calls) == 5:
+            raise KeyboardInterrupt
+        calls.append(index)
+        return real(index, params)
+    monkeypatch.setattr(sweep_module, "_worker_run", dying)
+    assert sweep(path, "--workers", 1, "--quiet", "--out", out, "--fmu", fmu_path) == 130
+    monkeypatch.undo()
+    partial = (out / sweep_module.PARTIAL).read_text().splitlines()
+    assert len(partial) == 2 + 5 and not (out / "sweep.csv").exists()
+    with open(out / sweep_module.PARTIAL, "a") as f:
+        f.write("6,isolated,0.3")  # a torn last line, as a kill mid-write leaves
+    assert sweep(path, "--workers", 2, "--quiet", "--resume", "--out", out, "--fmu",
+                 fmu_path) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["computed_now"], s["resumed"]) == (3, 5)
+    assert (out / "sweep.csv").read_text() == (full / "sweep.csv").read_text()
+
+
+def test_resume_after_the_process_is_killed(tmp_path, fmu_path):
+    path = coarse(tmp_path, count=40)
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "isofmu", "sweep", str(path), "--workers", "2", "--quiet",
+           "--out", str(out), "--fmu", str(fmu_path)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    partial = out / sweep_module.PARTIAL
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        if partial.exists() and len(partial.read_text().splitlines()) >= 2 + 4:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the whole session: parent and its workers
+    proc.wait(timeout=30)
+    done = len(partial.read_text().splitlines()) - 2
+    assert 4 <= done < 40
+    run = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["resumed"] >= 4 and s["computed_now"] + s["resumed"] == 40
+    header, rows = read_sweep(out / "sweep.csv")
+    assert [int(r[0]) for r in rows] == list(range(40))
+
+
+def test_resume_refuses_results_of_another_sweep(tmp_path, fmu_path, capsys):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / sweep_module.PARTIAL).write_text("# sweep 0123456789abcdef\npoint,case\n")
+    assert sweep(coarse(tmp_path, count=3), "--resume", "--quiet", "--out", out, "--fmu",
+                 fmu_path) == 2
+    assert "another sweep definition" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("table,message", [
+    ("[sweep]\nequipment.frequency_ratoi = [0.1, 0.2]\n",
+     'unknown key "equipment.frequency_ratoi" (did you mean "equipment.frequency_ratio"?)'),
+    ("[sweep]\n\"base.mass\" = [1.0, -2.0]\n", "base.mass = -2.0: must be positive"),
+    ("[sweep]\n\"bearing.stiffness\" = { from = 1.0, to = 2.0 }\n",
+     'missing required key "count"'),
+    ("[sweep]\n\"bearing.stiffness\" = 3.0\n", "expected a list of values or a table"),
+])
+def test_bad_sweeps_give_one_line_and_exit_2(tmp_path, fmu_path, capsys, table, message):
+    text = coarse(tmp_path).read_text().split("[sweep]")[0] + table
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    assert sweep(p, "--quiet", "--out", tmp_path / "o", "--fmu", fmu_path) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and str(p) in err, err
+
+
+def test_grid_of_two_parameters(tmp_path, fmu_path):
+    text = coarse(tmp_path).read_text().split("[sweep]")[0] + (
+        '[sweep]\nequipment.frequency_ratio = [0.2, 2.0]\n"bearing.damping_ratio" = '
+        '[0.05, 0.15, 0.25]\n')
+    p = tmp_path / "grid.toml"
+    p.write_text(text)
+    out = tmp_path / "g"
+    assert sweep(p, "--workers", 2, "--quiet", "--out", out, "--fmu", fmu_path) == 0
+    header, rows = read_sweep(out / "sweep.csv")
+    assert len(rows) == 6 and header[2:4] == ["equipment.frequency_ratio",
+                                               "bearing.damping_ratio"]
+    # more bearing damping, less base acceleration at the same equipment ratio (isolation)
+    base = {(float(r[2]), float(r[3])): float(r[6]) for r in rows}
+    assert base[(0.2, 0.05)] > base[(0.2, 0.15)] > base[(0.2, 0.25)]
+
+
+def test_design_reports_the_guideline(capsys):
+    assert cli.main(["design"]) == 0
+    out = capsys.readouterr().out
+    assert "2.4597, 21.4129, 52.7398 rad/s" in out and "critical ratio (eq. 22.26) = 0.1694" \
+        in out and "NOT SATISFIED: w_e/w_s = 5.0002" in out
+    k_max = 3000 * (0.16938 * math.sqrt(3.3030e7 / 3.0e5)) ** 2
+    assert f"k_e <= {k_max:.4g} N/m" in out
+    assert cli.main(["design", "--param", "equipment.frequency_ratio=0.12"]) == 0
+    out = capsys.readouterr().out
+    assert "SATISFIED: w_e/w_s = 0.1200 <= 0.1694, margin 41.2%" in out
+    assert cli.main(["design", "--param", "equipment.frequency_ratio=0.23"]) == 0
+    assert "WARNING" in capsys.readouterr().out  # near the tuning ratio 0.240
+
+
+def test_design_from_a_scenario_and_bad_input(tmp_path, capsys):
+    p = coarse(tmp_path)
+    assert cli.main(["design", str(p), "--param", "fixed_base=true"]) == 0
+    assert "(fixed base)" in capsys.readouterr().out
+    assert cli.main(["design", "--param", "equipment.mas=3"]) == 2
+    err = capsys.readouterr().err
+    assert 'unknown key "equipment.mas" (did you mean "equipment.mass"?)' in err
+    assert err.count("\n") == 1
