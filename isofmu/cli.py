@@ -1,4 +1,4 @@
-"""Command line: ``isofmu <command>`` (run, sweep, design, modal)."""
+"""Command line: ``isofmu <command>`` (run, sweep, design, modal, export-crosscheck)."""
 
 import argparse
 import sys
@@ -169,6 +169,35 @@ def _design(args):
     return 0
 
 
+def _export_crosscheck(args):
+    from .build import DEFAULT_FMU, ensure_built
+    from .crosscheck import CrossCheckError, export, verify
+
+    if args.fmu:
+        fmu = Path(args.fmu)
+        if not fmu.is_file():
+            return _error(f"--fmu {fmu}: no such file")
+    else:
+        fmu = ensure_built(DEFAULT_FMU)
+    try:
+        result = export(args.dir, fmu=fmu, stop_time=args.stop_time)
+    except CrossCheckError as err:
+        return _error(err)
+    print(f"wrote {result.model_dir}/: {', '.join(result.files)} (0 to {result.stop_time:g} s, "
+          f"step {result.step:g} s); fmpy's cross-check validation found no problems")
+    if args.verify:
+        try:
+            problems = verify(result.model_dir)
+        except ImportError as err:
+            return _error(f"--verify needs scipy (pip install -e '.[test]'): {err}")
+        for problem in problems:
+            print(f"isofmu: {problem}", file=sys.stderr)
+        if problems:
+            return 1
+        print("fmpy run of the FMU against the reference: passed")
+    return 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="isofmu", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -201,6 +230,16 @@ def main(argv=None):
     p = sub.add_parser("modal", help="natural frequencies and design quantities (Table 22.2)")
     p.add_argument("--fixed-base", action="store_true")
     p.set_defaults(func=_modal)
+    p = sub.add_parser("export-crosscheck",
+                       help="write the FMI Cross-Check files (fmus/2.0/cs/linux64/...) below DIR")
+    p.add_argument("dir", metavar="DIR", help="root of a cross-check repository (or any folder)")
+    p.add_argument("--fmu", help="FMU to export (default: dist/, built if missing or stale)")
+    p.add_argument("--stop-time", type=float,
+                   help="end of the experiment in s, on the record's 0.02 s grid "
+                        "(default 19.98: 1000 samples)")
+    p.add_argument("--verify", action="store_true",
+                   help="also run the FMU with fmpy and compare with the reference (needs scipy)")
+    p.set_defaults(func=_export_crosscheck)
     args = parser.parse_args(argv)
     try:
         return args.func(args)
