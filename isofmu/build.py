@@ -44,10 +44,6 @@ TYPES = {
     "AngularFrequency": ("AngularFrequency", "rad/s", "0"),
     "Ratio": ("", "1", None),
 }
-_TYPE_OF_UNIT = {"kg": "Mass", "N/m": "Stiffness", "N.s/m": "Damping", "m": "Displacement",
-                 "m/s": "Velocity", "m/s2": "Acceleration", "N": "Force",
-                 "rad/s": "AngularFrequency", "1": "Ratio"}
-
 
 def variable_units():
     """Unit of every Real variable, by name (from the kernel's tables)."""
@@ -58,21 +54,31 @@ def variable_units():
     return units
 
 
-def source_guid():
-    """A GUID that changes exactly when the FMU's sources change (reproducible builds)."""
+def content_guid(paths, namespace=GUID_NAMESPACE):
+    """A GUID that changes exactly when one of the files changes (reproducible builds)."""
     digest = hashlib.sha256()
-    for name in SOURCES:
-        digest.update((FMU_SRC / name).read_bytes())
-    digest.update(Path(__file__).read_bytes())
-    return str(uuid.uuid5(GUID_NAMESPACE, digest.hexdigest()))
+    for path in paths:
+        digest.update(Path(path).read_bytes())
+    return str(uuid.uuid5(namespace, digest.hexdigest()))
+
+
+def source_guid():
+    """The structure FMU's GUID: from its sources and this build code."""
+    return content_guid([FMU_SRC / name for name in SOURCES] + [Path(__file__)])
 
 
 # ----------------------------------------------------------------------------------------------
 # Model description
 # ----------------------------------------------------------------------------------------------
 
-def complete_model_description(root, guid):
-    """Add units, types, model structure and capability flags to pythonfmu's description."""
+def complete_model_description(root, guid, variable_units, outputs, initial, units=UNITS,
+                               types=TYPES):
+    """Add what pythonfmu 0.7.0 leaves out: capability flags, UnitDefinitions, TypeDefinitions,
+    a unit and declared type on every Real, and ModelStructure.
+
+    ``variable_units``: Real variable name -> unit; ``outputs``: the outputs (none depends
+    directly on an input); ``initial``: InitialUnknowns, name -> the knowns it depends on.
+    """
     root.set("guid", "{" + guid + "}")
     # FMI 2.0 wants xs:dateTime in UTC as YYYY-MM-DDThh:mm:ssZ (pythonfmu writes +00:00)
     root.set("generationDateAndTime",
@@ -85,12 +91,14 @@ def complete_model_description(root, guid):
         cs.set(flag, value)
 
     unit_defs = ET.Element("UnitDefinitions")
-    for name, exponents in UNITS.items():
+    for name, exponents in units.items():
         unit = ET.SubElement(unit_defs, "Unit", name=name)
         if exponents:
             ET.SubElement(unit, "BaseUnit", {k: str(v) for k, v in exponents.items()})
     type_defs = ET.Element("TypeDefinitions")
-    for name, (quantity, unit, minimum) in TYPES.items():
+    type_of_unit = {}
+    for name, (quantity, unit, minimum) in types.items():
+        type_of_unit.setdefault(unit, name)
         st = ET.SubElement(type_defs, "SimpleType", name=name)
         attrib = {"unit": unit}
         if quantity:
@@ -103,29 +111,36 @@ def complete_model_description(root, guid):
     root.insert(index, unit_defs)
     root.insert(index + 1, type_defs)
 
-    units = variable_units()
-    variables = root.find("ModelVariables").findall("ScalarVariable")
     index_of = {}
-    for i, sv in enumerate(variables, start=1):
+    for i, sv in enumerate(root.find("ModelVariables").findall("ScalarVariable"), start=1):
         index_of[sv.get("name")] = i
         real = sv.find("Real")
         if real is not None:
-            unit = units[sv.get("name")]
-            real.set("declaredType", _TYPE_OF_UNIT[unit])
+            unit = variable_units[sv.get("name")]
+            real.set("declaredType", type_of_unit[unit])
             real.set("unit", unit)
 
     structure = root.find("ModelStructure")
     for child in list(structure):
         structure.remove(child)
-    outputs = ET.SubElement(structure, "Outputs")
-    initial = ET.SubElement(structure, "InitialUnknowns")
-    for name, _, _ in kernel.OUTPUTS:  # absolute accelerations come from the state: no input
-        ET.SubElement(outputs, "Unknown", index=str(index_of[name]), dependencies="")
-        ET.SubElement(initial, "Unknown", index=str(index_of[name]), dependencies="")
-    for name, _, _, deps in kernel.CALCULATED:
-        ET.SubElement(initial, "Unknown", index=str(index_of[name]),
-                      dependencies=" ".join(str(index_of[d]) for d in sorted(deps, key=index_of.get)))
+    out = ET.SubElement(structure, "Outputs")
+    for name in sorted(outputs, key=index_of.get):
+        ET.SubElement(out, "Unknown", index=str(index_of[name]), dependencies="")
+    init = ET.SubElement(structure, "InitialUnknowns")
+    for name in sorted(initial, key=index_of.get):
+        deps = sorted(initial[name], key=index_of.get)
+        ET.SubElement(init, "Unknown", index=str(index_of[name]),
+                      dependencies=" ".join(str(index_of[d]) for d in deps))
     return root
+
+
+def complete_structure_description(root, guid):
+    """The structure FMU: outputs (from the state: no direct feedthrough, zero at t0) and the
+    calculated parameters with the parameters they follow."""
+    outputs = [name for name, _, _ in kernel.OUTPUTS]
+    initial = {name: [] for name in outputs}
+    initial.update({name: list(deps) for name, _, _, deps in kernel.CALCULATED})
+    return complete_model_description(root, guid, variable_units(), outputs, initial)
 
 
 def check_model_description(root):
@@ -158,8 +173,8 @@ def check_model_description(root):
 # Documentation (generated from the same tables, so it cannot drift from the interface)
 # ----------------------------------------------------------------------------------------------
 
-def documentation_html(root):
-    """documentation/index.html: the template in fmu_src/documentation with the interface table."""
+def interface_rows(root):
+    """HTML table rows of every variable of a model description."""
     rows = []
     for sv in root.find("ModelVariables"):
         typed = next(iter(sv))
@@ -167,10 +182,18 @@ def documentation_html(root):
                  typed.tag, typed.get("unit", ""), typed.get("start", ""), sv.get("description"))
         rows.append("<tr>" + "".join(f"<td>{c if i == 0 else html.escape(c)}</td>"
                                      for i, c in enumerate(cells)) + "</tr>")
-    template = (FMU_SRC / "documentation" / "index.html.in").read_text(encoding="utf-8")
-    return (template.replace("@GUID@", root.get("guid"))
-            .replace("@VERSION@", root.get("version", ""))
-            .replace("@INTERFACE_ROWS@", "\n".join(rows)))
+    return "\n".join(rows)
+
+
+def documentation_html(root, template, extra=None):
+    """A documentation page: ``template`` with @GUID@, @VERSION@, @INTERFACE_ROWS@ and the
+    ``extra`` placeholders filled in."""
+    values = {"@GUID@": root.get("guid"), "@VERSION@": root.get("version", ""),
+              "@INTERFACE_ROWS@": interface_rows(root)}
+    values.update(extra or {})
+    for key, value in values.items():
+        template = template.replace(key, value)
+    return template
 
 
 # ----------------------------------------------------------------------------------------------
@@ -187,8 +210,31 @@ def _validate(path):
     return list(validate_fmu(str(path)))
 
 
-def build(dest=DEFAULT_FMU, validate=True):
-    """Build, complete and validate the FMU; returns the path. Raises SystemExit on problems."""
+VDMCHECK = ROOT / "tools" / "vdmcheck" / "vdmcheck"
+
+
+def vdmcheck_available():
+    """VDMCheck2 needs java, and mvn unless its jars were fetched already."""
+    fetched = (VDMCHECK.parent / "dist" / "vdmcheck2.jar").exists()
+    return bool(shutil.which("java") and (fetched or shutil.which("mvn")))
+
+
+def run_vdmcheck(path):
+    """Problems VDMCheck2 reports for the FMU (none if it says "No errors found.")."""
+    run = subprocess.run([str(VDMCHECK), str(path)], capture_output=True, text=True,
+                         timeout=600)
+    if run.returncode == 0 and "No errors found." in run.stdout:
+        return []
+    return [f"VDMCheck2: {(run.stdout + run.stderr).strip()}"]
+
+
+def package(dest, sources, complete, documentation, data_dirs=(), validate=True,
+            vdmcheck=False):
+    """Build an FMU from fmu_src/: pythonfmu packages ``sources`` (the entry module first) and
+    the ``data_dirs`` (copied into resources/), ``complete(root)`` finishes the model description,
+    ``documentation(root)`` gives documentation/index.html; the result is checked (our rules,
+    fmpy validate, optionally VDMCheck2) and only then replaces ``dest``. Raises SystemExit on
+    problems; returns the path."""
     from pythonfmu.builder import FmuBuilder
 
     dest = Path(dest)
@@ -197,26 +243,35 @@ def build(dest=DEFAULT_FMU, validate=True):
         tmp = Path(tmp)
         stage = tmp / "src"
         stage.mkdir()
-        for name in SOURCES:
+        for name in sources:
             shutil.copy2(FMU_SRC / name, stage / name)
-        raw = FmuBuilder.build_FMU(stage / "isofmu_slave.py", dest=tmp / "raw",
-                                   project_files=[stage / n for n in SOURCES[1:]],
+        for folder in data_dirs:
+            shutil.copytree(folder, stage / Path(folder).name)
+        raw = FmuBuilder.build_FMU(stage / sources[0], dest=tmp / "raw",
+                                   project_files=[stage / n for n in sources[1:]] +
+                                   [stage / Path(d).name for d in data_dirs],
                                    needsExecutionTool=False, canGetAndSetFMUstate=True,
                                    canSerializeFMUstate=True)
         with zipfile.ZipFile(raw) as zin:
             root = ET.fromstring(zin.read("modelDescription.xml"))
-            complete_model_description(root, source_guid())
+            complete(root)
             problems = check_model_description(root)
-            candidate = tmp / f"{MODEL_NAME}.fmu"
+            candidate = tmp / dest.name
             with zipfile.ZipFile(candidate, "w", zipfile.ZIP_DEFLATED) as zout:
                 for item in zin.infolist():
                     if item.filename == "modelDescription.xml" or "__pycache__" in item.filename:
                         continue
                     zout.writestr(item, zin.read(item.filename))
                 zout.writestr("modelDescription.xml", _pretty(root))
-                zout.writestr("documentation/index.html", documentation_html(root))
+                zout.writestr("documentation/index.html", documentation(root))
         if validate:
             problems += _validate(candidate)
+            if vdmcheck and not problems:
+                if vdmcheck_available():
+                    problems += run_vdmcheck(candidate)
+                else:
+                    print(f"{candidate.name}: VDMCheck2 skipped (it needs java and mvn)",
+                          file=sys.stderr)
         if problems:
             raise SystemExit(f"{candidate.name}: {len(problems)} problem(s):\n  "
                              + "\n  ".join(str(p) for p in problems))
@@ -226,8 +281,18 @@ def build(dest=DEFAULT_FMU, validate=True):
     return dest
 
 
-def is_stale(path=DEFAULT_FMU):
-    """True if the FMU is missing or was built from other sources than the current ones."""
+def build(dest=DEFAULT_FMU, validate=True, vdmcheck=False):
+    """Build, complete and validate the structure FMU; returns the path."""
+    template = (FMU_SRC / "documentation" / "index.html.in").read_text("utf-8")
+    guid = source_guid()
+    return package(dest, SOURCES, lambda root: complete_structure_description(root, guid),
+                   lambda root: documentation_html(root, template), validate=validate,
+                   vdmcheck=vdmcheck)
+
+
+def is_stale(path=DEFAULT_FMU, expected=None):
+    """True if the FMU is missing or was built from other sources than the current ones
+    (its GUID is not ``expected``, by default the structure FMU's)."""
     path = Path(path)
     if not path.exists():
         return True
@@ -236,25 +301,37 @@ def is_stale(path=DEFAULT_FMU):
             guid = ET.fromstring(z.read("modelDescription.xml")).get("guid")
     except (zipfile.BadZipFile, KeyError, ET.ParseError):
         return True
-    return guid != "{" + source_guid() + "}"
+    return guid != "{" + (expected or source_guid()) + "}"
 
 
 def ensure_built(path=DEFAULT_FMU):
     """Build the FMU in a separate process if it is missing or stale (pythonfmu imports the
     slave module into the building interpreter; simulation must not share it)."""
     if is_stale(path):
-        subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--dest", str(path)],
-                       check=True)
+        subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--only", "structure",
+                        "--dest", str(path)], check=True)
     return Path(path)
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--dest", default=str(DEFAULT_FMU), help="FMU file to write")
+    from .build_source import DEFAULT_SOURCE_FMU, build_source
+    parser = argparse.ArgumentParser(
+        description="Build, complete and validate dist/IsolatedStructureEquipment.fmu and the "
+                    "system example's dist/GroundMotionSource.fmu.")
+    parser.add_argument("--dest", default=str(DEFAULT_FMU), help="structure FMU to write")
+    parser.add_argument("--source-dest", default=str(DEFAULT_SOURCE_FMU),
+                        help="GroundMotionSource FMU to write")
+    parser.add_argument("--only", choices=("structure", "source"), help="build just one")
     parser.add_argument("--no-validate", action="store_true", help="skip fmpy validate")
+    parser.add_argument("--vdmcheck", action="store_true", help="also run VDMCheck2")
     args = parser.parse_args(argv)
-    path = build(args.dest, validate=not args.no_validate)
-    print(f"built and validated {path}")
+    if args.only != "source":
+        path = build(args.dest, validate=not args.no_validate, vdmcheck=args.vdmcheck)
+        print(f"built and validated {path}")
+    if args.only != "structure":
+        path = build_source(args.source_dest, validate=not args.no_validate,
+                            vdmcheck=args.vdmcheck)
+        print(f"built and validated {path}")
 
 
 if __name__ == "__main__":

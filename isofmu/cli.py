@@ -1,4 +1,4 @@
-"""Command line: ``isofmu <command>`` (run, sweep, design, modal, export-crosscheck)."""
+"""Command line: ``isofmu <command>`` (run, sweep, design, modal, system, export-crosscheck)."""
 
 import argparse
 import sys
@@ -230,6 +230,11 @@ def main(argv=None):
     p = sub.add_parser("modal", help="natural frequencies and design quantities (Table 22.2)")
     p.add_argument("--fixed-base", action="store_true")
     p.set_defaults(func=_modal)
+    p = sub.add_parser("system", help="write the SSP system isolated_building.ssp (El Centro "
+                       "source -> the FMU); --run runs it with libcosim or fmpy")
+    from .system import add_arguments, command  # standard library only at import
+    add_arguments(p)
+    p.set_defaults(func=command)
     p = sub.add_parser("export-crosscheck",
                        help="write the FMI Cross-Check files (fmus/2.0/cs/linux64/...) below DIR")
     p.add_argument("dir", metavar="DIR", help="root of a cross-check repository (or any folder)")

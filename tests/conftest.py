@@ -15,7 +15,8 @@ ELCENTRO = ROOT / "records" / "elcentro_1940_ns.csv"
 @pytest.fixture(scope="session")
 def fmu_path(tmp_path_factory):
     dest = tmp_path_factory.mktemp("fmu") / "IsolatedStructureEquipment.fmu"
-    subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--dest", str(dest)],
+    subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--only", "structure",
+                    "--dest", str(dest)],
                    check=True, cwd=ROOT)
     return dest
 
