@@ -63,8 +63,9 @@ def content_guid(paths, namespace=GUID_NAMESPACE):
 
 
 def source_guid():
-    """The structure FMU's GUID: from its sources and this build code."""
-    return content_guid([FMU_SRC / name for name in SOURCES] + [Path(__file__)])
+    """The structure FMU's GUID: from its sources, its documentation and this build code."""
+    return content_guid([FMU_SRC / name for name in SOURCES] +
+                        [FMU_SRC / "documentation" / "index.html.in", Path(__file__)])
 
 
 # ----------------------------------------------------------------------------------------------

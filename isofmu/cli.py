@@ -12,6 +12,31 @@ def _error(message):
     return EXIT_BAD_INPUT
 
 
+def _fmu(args, model_name="IsolatedStructureEquipment"):
+    """(path, None) of the FMU to run: --fmu, checked, or dist/'s, built if missing or stale;
+    (None, exit code) after a one-line error."""
+    import subprocess
+    import zipfile
+    from .build import DEFAULT_FMU, ensure_built
+    from .run import fmu_info
+    if not args.fmu:
+        try:
+            return ensure_built(DEFAULT_FMU), None
+        except subprocess.CalledProcessError:
+            print("isofmu: building the FMU failed (see the messages above)", file=sys.stderr)
+            return None, 3
+    fmu = Path(args.fmu)
+    if not fmu.is_file():
+        return None, _error(f"--fmu {fmu}: no such file")
+    try:
+        name = fmu_info(fmu)["model_name"]
+    except (zipfile.BadZipFile, KeyError, OSError, SyntaxError):  # ParseError is a SyntaxError
+        return None, _error(f"--fmu {fmu}: not an FMU (no readable modelDescription.xml)")
+    if name != model_name:
+        return None, _error(f"--fmu {fmu}: is the FMU of {name!r}, not {model_name!r}")
+    return fmu, None
+
+
 def _modal(args):
     from . import model
     p = model.parameters({"fixed_base": args.fixed_base})
@@ -22,7 +47,6 @@ def _modal(args):
 
 
 def _run(args):
-    from .build import DEFAULT_FMU, ensure_built
     from .records import RecordError
     from .run import format_summary, run
     from .runner import FmuError
@@ -41,12 +65,9 @@ def _run(args):
     out = Path(args.out) if args.out else Path("results") / scenario.name
     if out.exists() and not out.is_dir():
         return _error(f"--out {out}: exists and is not a folder")
-    if args.fmu:
-        fmu = Path(args.fmu)
-        if not fmu.is_file():
-            return _error(f"--fmu {fmu}: no such file")
-    else:
-        fmu = ensure_built(DEFAULT_FMU)
+    fmu, code = _fmu(args)
+    if fmu is None:
+        return code
     try:
         summary = run(scenario, fmu, out, quiet=args.quiet)
     except (ScenarioError, RecordError) as err:
@@ -54,6 +75,8 @@ def _run(args):
     except FmuError as err:
         print(f"isofmu: the FMU failed: {err}", file=sys.stderr)
         return 3
+    except OSError as err:
+        return _error(f"--out {out}: cannot write the results ({err.strerror or err})")
     print(format_summary(summary))
     print(f"results in {out}/: {', '.join(summary['files'])}")
     failed = [e for e in summary["expectations"] if not e["passed"]]
@@ -73,7 +96,6 @@ def _load_or_error(path):
 
 
 def _sweep(args):
-    from .build import DEFAULT_FMU, ensure_built
     from .records import RecordError
     from .runner import FmuError
     from .scenario import ScenarioError
@@ -87,10 +109,12 @@ def _sweep(args):
                       "run)")
     if args.workers is not None and args.workers < 1:
         return _error(f"--workers {args.workers}: must be at least 1")
-    fmu = Path(args.fmu) if args.fmu else ensure_built(DEFAULT_FMU)
-    if not fmu.is_file():
-        return _error(f"--fmu {fmu}: no such file")
     out = Path(args.out) if args.out else Path("results") / scenario.name
+    if out.exists() and not out.is_dir():
+        return _error(f"--out {out}: exists and is not a folder")
+    fmu, code = _fmu(args)
+    if fmu is None:
+        return code
     try:
         summary = run_sweep(scenario, fmu, out, workers=args.workers, scheduler=args.scheduler,
                             resume=args.resume, quiet=args.quiet)
@@ -99,8 +123,11 @@ def _sweep(args):
     except FmuError as err:
         print(f"isofmu: the FMU failed: {err}", file=sys.stderr)
         return 3
-    except OSError as err:  # e.g. no Dask scheduler at that address
-        return _error(f"--scheduler {args.scheduler}: {err}")
+    except OSError as err:
+        if args.scheduler and not isinstance(err, (FileNotFoundError, PermissionError,
+                                                   NotADirectoryError, FileExistsError)):
+            return _error(f"--scheduler {args.scheduler}: {err}")  # e.g. nothing listens
+        return _error(f"--out {out}: cannot write the results ({err.strerror or err})")
     print(format_summary(summary))
     print(f"results in {out}/: sweep.csv, summary.json, sweep.png")
     if args.check and not all(e["passed"] for e in summary["expectations"]):
@@ -140,19 +167,27 @@ def _design(args):
         p, _ = resolve_parameters(chk, layers)
     except ScenarioError as err:
         return _error(err)
+    if p["structure.stiffness"] == 0 or p["equipment.stiffness"] == 0:
+        which = "structure" if p["structure.stiffness"] == 0 else "equipment"
+        return _error(f"--param {which}.stiffness = 0: w_{which[0]} = 0, the frequency ratio "
+                      "and the guideline (eq. 22.26) are undefined")
     calc = dict(zip([c[0] for c in kernel.CALCULATED], kernel.calculated_parameters(p)))
     n = 2 if p["fixed_base"] else 3
     print(f"natural frequencies (eq. 22.12): " +
           ", ".join(f"{calc[f'natural_frequency[{i}]']:.4f}" for i in range(1, n + 1)) +
           f" rad/s ({'fixed base' if p['fixed_base'] else 'isolated'})")
-    print(f"isolation frequency estimate (eq. 22.13): {calc['isolation_frequency_estimate']:.4f}"
-          " rad/s")
     print(f"w_e = {calc['equipment.frequency']:.4f}, w_s = {calc['structure.frequency']:.4f}, "
           f"w_b = {calc['bearing.frequency']:.4f} rad/s")
     ratio, crit = calc["equipment_frequency_ratio"], calc["critical_frequency_ratio"]
+    print(f"equipment frequency ratio w_e/w_s = {ratio:.4f}")
+    if p["fixed_base"]:
+        print("fixed base: the guideline (eq. 22.26) concerns the isolated building's "
+              "fundamental frequency and does not apply")
+        return 0
+    print(f"isolation frequency estimate (eq. 22.13): {calc['isolation_frequency_estimate']:.4f}"
+          " rad/s")
     w_s = calc["structure.frequency"]
     tuning = calc["isolation_frequency_estimate"] / w_s  # the building on its bearings, eq. 22.13
-    print(f"equipment frequency ratio w_e/w_s = {ratio:.4f}")
     print(f"critical ratio (eq. 22.26) = {crit:.4f}; tuning ratio w_1/w_s = {tuning:.4f} "
           f"(w_1 by eq. 22.13: the equipment resonates with the isolated building)")
     k_max = p["equipment.mass"] * (crit * w_s) ** 2
@@ -170,19 +205,19 @@ def _design(args):
 
 
 def _export_crosscheck(args):
-    from .build import DEFAULT_FMU, ensure_built
     from .crosscheck import CrossCheckError, export, verify
 
-    if args.fmu:
-        fmu = Path(args.fmu)
-        if not fmu.is_file():
-            return _error(f"--fmu {fmu}: no such file")
-    else:
-        fmu = ensure_built(DEFAULT_FMU)
+    if args.stop_time is not None and not (0 < args.stop_time < 1e6):
+        return _error(f"--stop-time {args.stop_time}: must be a positive number of seconds")
+    fmu, code = _fmu(args)
+    if fmu is None:
+        return code
     try:
         result = export(args.dir, fmu=fmu, stop_time=args.stop_time)
     except CrossCheckError as err:
         return _error(err)
+    except OSError as err:
+        return _error(f"{args.dir}: cannot write the cross-check files ({err.strerror or err})")
     print(f"wrote {result.model_dir}/: {', '.join(result.files)} (0 to {result.stop_time:g} s, "
           f"step {result.step:g} s); fmpy's cross-check validation found no problems")
     if args.verify:

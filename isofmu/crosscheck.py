@@ -382,17 +382,26 @@ def export(dest, fmu=None, tool=TOOL, version=__version__, platform=PLATFORM, re
                     platform),
             encoding="utf-8")
         # fmpy's validator reads version, type and platform from the folder names: the
-        # staged folder is validated once it has its final name
+        # staged folder is validated under its final name, the earlier export kept aside
+        # until it passes (and put back if it does not)
+        backup = None
         if final.exists():
-            shutil.rmtree(final)
+            backup = final.with_name(f".{final.name}.previous")
+            shutil.rmtree(backup, ignore_errors=True)
+            os.replace(final, backup)
         os.replace(stage, final)
+        problems = validate(final)
+        if problems:
+            shutil.rmtree(final)
+            if backup is not None:
+                os.replace(backup, final)
+            raise CrossCheckError(f"fmpy's cross-check validation of {final}: {len(problems)} "
+                                  "problem(s): " + "; ".join(problems))
+        if backup is not None:
+            shutil.rmtree(backup)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
-    problems = validate(final)
-    if problems:
-        raise CrossCheckError(f"fmpy's cross-check validation of {final}: {len(problems)} "
-                              "problem(s):\n  " + "\n  ".join(problems))
     return Export(final, sorted(p.name for p in final.iterdir()), stop, step, peaks)
 
 

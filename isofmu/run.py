@@ -8,6 +8,8 @@ import json
 import math
 import os
 import re
+import shutil
+import tempfile
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -60,6 +62,51 @@ def save_figure(fig, path):
 
 def file_name(text):
     return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_") or "case"
+
+
+def strict_json(value):
+    """JSON text without NaN/Infinity (not JSON): non-finite numbers become null."""
+    def clean(v):
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        return v
+    return json.dumps(clean(value), indent=2, allow_nan=False) + "\n"
+
+
+class Staging:
+    """Results are written into a staging folder beside ``out_dir`` and published only when
+    all of them exist: each file is renamed into ``out_dir`` (summary.json last) and the files
+    an earlier run listed in its summary.json but this one did not write are removed, so the
+    folder never mixes two runs and a failure leaves the earlier results as they were."""
+
+    def __init__(self, out_dir):
+        self.out_dir = Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.path = Path(tempfile.mkdtemp(prefix=f".{self.out_dir.name}.staging-",
+                                          dir=self.out_dir))
+
+    def __enter__(self):
+        return self
+
+    def publish(self):
+        previous = set()
+        try:
+            previous = set(json.loads((self.out_dir / "summary.json").read_text())["files"])
+        except (OSError, ValueError, KeyError, TypeError):
+            pass
+        new = sorted(p.name for p in self.path.iterdir())
+        for name in sorted(new, key=lambda n: n == "summary.json"):
+            os.replace(self.path / name, self.out_dir / name)
+        for name in previous - set(new):
+            if "/" not in name and name != "summary.json":
+                (self.out_dir / name).unlink(missing_ok=True)
+
+    def __exit__(self, *exc):
+        shutil.rmtree(self.path, ignore_errors=True)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -144,6 +191,14 @@ def run_time_history(scenario, runner, progress):
     return times, ground, results
 
 
+def harmonic_steps(fr, omega):
+    """Steps of a frequency-response run at omega: points_per_period a period, at most
+    max_step long, a whole number of them over settle + measure."""
+    duration = fr.settle + fr.measure
+    return max(int(math.ceil(duration / min(fr.max_step,
+                                            2 * math.pi / omega / fr.points_per_period))), 1)
+
+
 def run_frequency_response(scenario, runner, progress):
     fr = scenario.frequency_response
     duration = fr.settle + fr.measure
@@ -151,8 +206,7 @@ def run_frequency_response(scenario, runner, progress):
     for case in scenario.cases:
         rows = {o: [] for o in scenario.outputs}
         for omega in fr.frequencies:
-            n = max(int(math.ceil(duration / min(fr.max_step,
-                                                 2 * math.pi / omega / fr.points_per_period))), 1)
+            n = harmonic_steps(fr, omega)
             h = duration / n
             t = np.arange(n + 1) * h
             out = runner.run(fr.amplitude * np.sin(omega * t[:-1]), h, scenario.outputs,
@@ -196,6 +250,9 @@ def evaluate(scenario, exp, series, times):
 def check_expectations(scenario, series, times):
     rows = []
     for exp in scenario.expectations:
+        if times is not None and exp.after > times[-1]:
+            raise ScenarioError(f"{scenario.path}: [[expect]] after = {exp.after!r}: is past "
+                                f"the end of the run ({times[-1]:g} s)")
         if exp.stat == "transmissibility_max_error" and scenario.frequency_response is None:
             raise ScenarioError(f"{scenario.path}: [[expect]] stat = "
                                 f"'transmissibility_max_error' needs a [frequency_response]")
@@ -224,16 +281,18 @@ def run(scenario, fmu, out_dir, quiet=False):
             raise ScenarioError(f"{scenario.path}: [simulation] outputs: {bad[0]} has no "
                                 "steady-state amplitude; a [frequency_response] takes the "
                                 "displacements, velocities, accelerations and forces")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    names = [file_name(c.name) for c in scenario.cases]
+    if fr is None and len(set(names)) < len(names):
+        clash = next(n for n in names if names.count(n) > 1)
+        raise ScenarioError(f"{scenario.path}: [[case]] names map to the same file name "
+                            f"{clash}.csv; rename one of them")
     info = fmu_info(fmu)
     runner = FmuRunner(fmu, instance_name=scenario.name)
     try:
         if fr is None:
             total = len(scenario.cases) * int(round(scenario.stop_time / scenario.step))
         else:
-            total = sum(max(int(math.ceil((fr.settle + fr.measure) /
-                        min(fr.max_step, 2 * math.pi / w / fr.points_per_period))), 1)
-                        for w in fr.frequencies) * len(scenario.cases)
+            total = sum(harmonic_steps(fr, w) for w in fr.frequencies) * len(scenario.cases)
         progress = Progress(total, quiet, scenario.name)
         try:
             if fr is None:
@@ -246,6 +305,16 @@ def run(scenario, fmu, out_dir, quiet=False):
     finally:
         runner.close()
 
+    expectations = check_expectations(scenario, series, times)
+    with Staging(out_dir) as staging:
+        summary = _write_results(scenario, staging.path, info, times, ground, series,
+                                 expectations)
+        staging.publish()
+    return summary
+
+
+def _write_results(scenario, out_dir, info, times, ground, series, expectations):
+    fr = scenario.frequency_response
     summary = {"scenario": scenario.name, "description": scenario.description,
                "file": str(scenario.path), "fmu": info, "outputs": scenario.outputs,
                "units": {o: OUTPUT_UNITS[o] for o in scenario.outputs}, "cases": {}}
@@ -291,10 +360,10 @@ def run(scenario, fmu, out_dir, quiet=False):
                     names.append(f"{case.name}: {o} {kind} [1]")
         files.append(write_csv(out_dir / "frequency_response.csv", columns, names))
 
-    summary["expectations"] = check_expectations(scenario, series, times)
+    summary["expectations"] = expectations
     files += plot(scenario, out_dir, times, ground, series)
     summary["files"] = sorted(str(Path(f).name) for f in files) + ["summary.json"]
-    write_text(out_dir / "summary.json", json.dumps(summary, indent=2, allow_nan=True) + "\n")
+    write_text(out_dir / "summary.json", strict_json(summary))
     return summary
 
 

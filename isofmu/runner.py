@@ -6,6 +6,7 @@ general tool; this is for sweeps and benchmarks, where its per-run set-up domina
 """
 
 import ctypes
+import shutil
 
 import numpy as np
 from fmpy import extract, read_model_description
@@ -38,6 +39,7 @@ class FmuRunner:
     def __init__(self, fmu_path, instance_name="isofmu", unzip_dir=None):
         self.path = str(fmu_path)
         self.md = read_model_description(self.path)
+        self._own_dir = unzip_dir is None  # extracted here: removed again by close()
         self.unzip_dir = unzip_dir or extract(self.path)
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.messages = []  # (status, category, message) as the FMU logged them
@@ -160,6 +162,8 @@ class FmuRunner:
                 self.fmu.terminate()
         finally:
             self.fmu.freeInstance()
+            if self._own_dir:
+                shutil.rmtree(self.unzip_dir, ignore_errors=True)
 
     def __enter__(self):
         return self

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from . import kernel
-from .run import Progress, fmu_info, save_figure, write_text
+from .run import Progress, Staging, fmu_info, save_figure, strict_json, write_text
 from .scenario import (DERIVED, MODEL_KEYS, OUTPUT_UNITS, ScenarioError, _Checker, input_at,
                        model_layer, resolve_parameters)
 
@@ -422,7 +422,6 @@ def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
     writer.writerow(_header(axes, outputs))
     for p in points:
         writer.writerow(_row(p, peaks[p.index]))
-    write_text(out_dir / "sweep.csv", buf.getvalue())
     found = findings(scenario, axes, points, peaks)
     summary = {
         "scenario": scenario.name, "file": str(scenario.path), "fmu": info,
@@ -436,8 +435,12 @@ def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
         "ground_motion": scenario.motion_info, "findings": found,
         "expectations": check(expectations, axes, points, peaks, outputs),
     }
-    plot(scenario, axes, points, peaks, found, out_dir)
-    write_text(out_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
+    summary["files"] = ["sweep.csv", "sweep.png", "summary.json"]
+    with Staging(out_dir) as staging:
+        write_text(staging.path / "sweep.csv", buf.getvalue())
+        plot(scenario, axes, points, peaks, found, staging.path)
+        write_text(staging.path / "summary.json", strict_json(summary))
+        staging.publish()
     partial.unlink()
     return summary
 

@@ -332,6 +332,20 @@ def add_arguments(parser):
 
 def command(args):
     """Write the SSP (building the FMUs if needed), optionally copy its SSD and run it."""
+    import subprocess
+    import sys
+    try:
+        return _command(args)
+    except subprocess.CalledProcessError:
+        print("isofmu: building an FMU failed (see the messages above)", file=sys.stderr)
+        return 3
+    except OSError as err:
+        print(f"isofmu: error: --out {args.out}: cannot write the system ({err.strerror or err})",
+              file=sys.stderr)
+        return 2
+
+
+def _command(args):
     import numpy as np
     ssp = write_ssp(args.out)
     print(f"wrote {ssp}")

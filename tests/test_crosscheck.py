@@ -120,7 +120,9 @@ def test_reference_agrees_with_scipy_expm(exported, elcentro):
     for name, y in expected.items():
         peak = np.max(np.abs(y))
         assert np.max(np.abs(ref[name] - y)) <= 1e-9 * peak, name
-    assert round(export.peaks["base.displacement"][0], 4) == 0.3009  # unscaled record
+    # the export's reported peaks are those of the independent reference
+    for name, y in expected.items():
+        assert export.peaks[name][0] == pytest.approx(np.max(np.abs(y)), rel=1e-9), name
 
 
 # -- an fmpy run of the exported FMU against the reference ------------------------------------

@@ -194,3 +194,26 @@ def test_setting_what_cannot_be_set_is_refused(fmu_path, unzipped, name, value):
     with FmuRunner(fmu_path, unzip_dir=unzipped) as fresh:
         fresh.initialize({"equipment.mass": 4000.0})
         assert fresh.get(["equipment.mass"]) == {"equipment.mass": 4000.0}
+
+
+def test_a_discarded_step_reports_terminated_as_pythonfmu_does(runner):
+    """pythonfmu 0.7.0's wrapper answers fmi2GetBooleanStatus(fmi2Terminated) with true after
+    any fmi2Discard, so a master that follows FMI 2.0 ends the run there (fmpy does). The last
+    successful time is right, and the instance itself still takes a retried step."""
+    import ctypes
+    from fmpy.fmi2 import fmi2Boolean, fmi2LastSuccessfulTime, fmi2Real, fmi2Terminated
+    runner.initialize()
+    fmu, vin = runner.fmu, [runner.vr("ground_acceleration")]
+
+    def status():
+        done, last = fmi2Boolean(), fmi2Real()
+        fmu.fmi2GetBooleanStatus(fmu.component, fmi2Terminated, ctypes.byref(done))
+        fmu.fmi2GetRealStatus(fmu.component, fmi2LastSuccessfulTime, ctypes.byref(last))
+        return bool(done.value), last.value
+
+    fmu.setReal(vin, [1.0])
+    assert runner.do_step_status(0.0, 0.02) == 0 and status() == (False, 0.02)
+    fmu.setReal(vin, [math.nan])
+    assert runner.do_step_status(0.02, 0.02) == 2 and status() == (True, 0.02)
+    fmu.setReal(vin, [1.0])
+    assert runner.do_step_status(0.02, 0.02) == 0

@@ -125,6 +125,14 @@ def test_el_centro_exact_integrator_equals_scipy_expm(fmu_path, elcentro, fixed_
     M, K, C = mck(fixed_base=fixed_base)
     x, v, acc = zoh_response(M, K, C, a[:-1], 0.02)
     compare(res, x, v, acc, fixed_base)
+    # the interface forces from the reference's state
+    k_s, c_s = TABLE_22_2["structure.stiffness"], TABLE_22_2["structure.damping"]
+    x_b, v_b = (x[:, 2], v[:, 2]) if not fixed_base else (0.0, 0.0)
+    shear = k_s * (x[:, 1] - x_b) + c_s * (v[:, 1] - v_b)
+    assert np.max(np.abs(res["structure.base_shear"] - shear)) <= 1e-9 * np.max(np.abs(shear))
+    if not fixed_base:
+        force = TABLE_22_2["bearing.stiffness"] * x_b + TABLE_22_2["bearing.damping"] * v_b
+        assert np.max(np.abs(res["bearing.force"] - force)) <= 1e-9 * np.max(np.abs(force))
     if fixed_base:
         assert np.all(res["base.displacement"] == 0.0) and np.all(res["bearing.force"] == 0.0)
         # the base moves with the ground: the value held over the step just completed

@@ -43,6 +43,13 @@ def test_at2_round_trip(tmp_path, header):
     assert rec.time[-1] == pytest.approx(22 * 0.005)
 
 
+def test_at2_in_cm_per_s2(tmp_path):
+    (tmp_path / "r.at2").write_text(at2_text([1.0, -250.5, 30.25], 0.02,
+                                             units="UNITS OF CM/SEC/SEC"))
+    rec = read_at2(tmp_path / "r.at2")
+    assert rec.units == "cm/s2" and np.allclose(rec.accel, [0.01, -2.505, 0.3025])
+
+
 @pytest.mark.parametrize("units,factor", [("m/s2", 1.0), ("g", G), ("cm/s2", 0.01),
                                           ("gal", 0.01)])
 def test_single_column_round_trip(tmp_path, units, factor):

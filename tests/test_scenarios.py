@@ -12,7 +12,7 @@ import pytest
 from conftest import ROOT
 from isofmu import cli, run as run_module
 from isofmu.scenario import ScenarioError, load
-from reference import mck, zoh_response
+from reference import TABLE_22_2, mck, zoh_response
 
 SHIPPED = sorted((ROOT / "scenarios").glob("*.toml"))
 
@@ -297,3 +297,33 @@ def test_scenario_error_is_a_single_line(tmp_path):
     with pytest.raises(ScenarioError) as err:
         load(write(tmp_path, GOOD + '[model]\n"equipment.mass" = nan\n'))
     assert "\n" not in str(err.value) and "equipment.mass = nan" in str(err.value)
+
+
+@pytest.mark.parametrize("name", ["harmonic_equipment_resonance", "harmonic_isolation_resonance"])
+def test_harmonic_bounds_hold_the_damped_frequency_response(name):
+    """The shipped bounds (typed into the files) contain the damped steady state computed here
+    from the file's own numbers, and are at most +-1.5 % wide around it (or, for the structure
+    at the equipment frequency, only an upper bound that eq. 22.22 says tends to zero)."""
+    import tomllib
+    data = tomllib.loads((ROOT / "scenarios" / f"{name}.toml").read_text())
+    p = dict(TABLE_22_2)
+    pairs = {"equipment": ("equipment.stiffness", "equipment.mass", "equipment.damping"),
+             "structure": ("structure.stiffness", "structure.mass", "structure.damping"),
+             "bearing": ("bearing.stiffness", "base.mass", "bearing.damping")}
+    for group, (k, m, c) in pairs.items():
+        zeta = data.get("model", {}).get(group, {}).get("damping_ratio")
+        if zeta is not None:
+            p[c] = 2 * zeta * math.sqrt(p[k] * p[m])
+    w, amp = data["ground_motion"]["frequency"], data["ground_motion"]["amplitude"]
+    M, K, C = mck(p)
+    x = np.linalg.solve(K - w**2 * M + 1j * w * C, -M @ np.ones(3))
+    frf = dict(zip(["equipment.acceleration", "structure.acceleration", "base.acceleration"],
+                   np.abs(-w**2 * x + 1.0) * amp))
+    for e in data["expect"]:
+        expected = frf[e["output"]]
+        lo, hi = e.get("min", -math.inf), e["max"]
+        assert lo <= expected <= hi, (e, expected)
+        if "min" in e:
+            assert hi - lo <= 0.03 * expected, e
+        else:
+            assert expected < 0.05 * frf["equipment.acceleration"], e

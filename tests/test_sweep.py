@@ -83,8 +83,14 @@ def test_coarse_fig22_14_matches_independent_reference(tmp_path, fmu_path, capsy
         assert np.allclose(got, ref, rtol=1e-9, atol=0), (r[2], got, ref)
     s = json.loads((out / "summary.json").read_text())
     f = s["findings"]["isolated"]
-    assert f["critical_frequency_ratio"] == pytest.approx(0.16938, abs=1e-5)
-    assert f["tuning_frequency_ratio"] == pytest.approx(2.5135 / 10.4929, abs=1e-4)
+    p = TABLE_22_2  # eq. 22.26 and eq. 22.13 / w_s, from the Handbook's table
+    m_tot = p["equipment.mass"] + p["structure.mass"] + p["base.mass"]
+    w_s = math.sqrt(p["structure.stiffness"] / p["structure.mass"])
+    assert f["critical_frequency_ratio"] == pytest.approx(math.sqrt(
+        (p["bearing.stiffness"] / p["structure.stiffness"]) /
+        (2 * (1 + (p["base.mass"] + p["equipment.mass"]) / p["structure.mass"]))), rel=1e-12)
+    assert f["tuning_frequency_ratio"] == pytest.approx(
+        math.sqrt(p["bearing.stiffness"] / m_tot) / w_s, rel=1e-12)
     assert s["expectations"][0]["passed"] and (out / "sweep.png").stat().st_size > 10_000
     assert not (out / sweep_module.PARTIAL).exists()
 
