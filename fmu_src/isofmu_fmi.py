@@ -15,6 +15,7 @@ an FMI entry point, so a failed instance can be freed and the next one created s
 import ctypes
 import json
 import math
+import sys
 
 from pythonfmu import Fmi2Slave
 from pythonfmu.default_experiment import DefaultExperiment
@@ -48,6 +49,16 @@ _METHOD_PARAMETERS = (
     (Integer, "substeps", "internal steps per communication step (peaks are tracked at each)"),
 )
 _INIT, _STEP, _TERMINATED = "initialisation", "step", "terminated"
+_NO_STEP = math.nan  # the step size while there is no stepper: no step size matches it
+
+
+def _drop_repeated_resources_path(resources):
+    """pythonfmu 0.7.0 inserts the resources folder at the front of ``sys.path`` at every
+    instantiation and never removes it, so a host that instantiates the FMU repeatedly grows
+    ``sys.path`` (and slows every later import) without bound. Keep one entry."""
+    path = sys.path
+    if resources and path and path[0] == resources and path.count(resources) > 1:
+        del path[0]
 
 
 def _entry_point(method):
@@ -84,6 +95,7 @@ class IsolatedStructureEquipment(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        _drop_repeated_resources_path(kwargs.get("resources"))
         k = self.kernel
         self._v = []
         self._real_vrs, self._int_vrs, self._bool_vrs = set(), set(), set()
@@ -107,7 +119,7 @@ class IsolatedStructureEquipment(Fmi2Slave):
         self._mode = _INIT
         self._calculated_stale = True
         self._model = None  # the kernel.Kernel, built when initialisation ends
-        self._h = -1.0      # step size of the current stepper (-1: none, so doStep checks)
+        self._h = _NO_STEP  # step size of the current stepper (NaN: none, so doStep checks)
         self._h_tol = 0.0
         self._step = None
 
@@ -221,12 +233,18 @@ class IsolatedStructureEquipment(Fmi2Slave):
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self._start_time = start_time
 
+    def _require_init(self, function):
+        if self._mode != _INIT:
+            raise self._fail(f"{function}: called in the {self._mode} state; only an instance "
+                             f"that was just instantiated or reset can be initialised")
+
     @_entry_point
     def enter_initialization_mode(self):
-        pass
+        self._require_init("fmi2EnterInitializationMode")
 
     @_entry_point
     def exit_initialization_mode(self):
+        self._require_init("fmi2ExitInitializationMode")
         try:
             self._model = self.kernel.Kernel(self._params())
         except self.kernel.ParameterError as err:
@@ -242,7 +260,7 @@ class IsolatedStructureEquipment(Fmi2Slave):
                          f"{u!r} is not finite; the step is discarded", Fmi2Status.discard)
                 return False
             d = step_size - self._h
-            if d > self._h_tol or -d > self._h_tol:
+            if not (d <= self._h_tol and -d <= self._h_tol):  # also NaN: no stepper / NaN h
                 if not self._set_step_size(current_time, step_size):
                     return False
             self._step(self._v, self.out_offset, u)
@@ -259,7 +277,18 @@ class IsolatedStructureEquipment(Fmi2Slave):
             self.log(f"fmi2DoStep at t = {current_time!r}: communication step size {h!r} must "
                      f"be positive and finite", Fmi2Status.discard)
             return False
-        self._step = self._model.stepper(h)
+        try:
+            step = self._model.stepper(h)
+            probe = [1.0] * self.kernel.N_OUTPUTS  # every coefficient of the map reaches it
+            step(probe, 0, 1.0)
+            why = None if all(x - x == 0.0 for x in probe) else "its discrete map is not finite"
+        except (ArithmeticError, ValueError) as err:  # e.g. h * A overflows
+            why = f"its discrete map cannot be computed ({type(err).__name__}: {err})"
+        if why is not None:
+            self.log(f"fmi2DoStep at t = {current_time!r}: communication step size {h!r} is "
+                     f"unusable: {why}; the step is discarded", Fmi2Status.discard)
+            return False
+        self._step = step
         self._h = self._model.h
         self._h_tol = self._model.RTOL_STEP * self._h
         return True
@@ -267,7 +296,7 @@ class IsolatedStructureEquipment(Fmi2Slave):
     @_entry_point
     def terminate(self):
         self._mode = _TERMINATED
-        self._h = -1.0  # the next doStep goes through the state check and is discarded
+        self._h = _NO_STEP  # the next doStep goes through the state check and is discarded
 
     # -- FMU state: the value array is the whole state (the kernel is rebuilt from it) ---------
 
@@ -288,7 +317,7 @@ class IsolatedStructureEquipment(Fmi2Slave):
         self._mode = state["mode"]
         if params_changed or self._model is None:
             self._model = self.kernel.Kernel(self._params()) if self._mode != _INIT else None
-        self._h, self._h_tol, self._step = -1.0, 0.0, None  # the next doStep picks its map
+        self._h, self._h_tol, self._step = _NO_STEP, 0.0, None  # the next doStep picks its map
         self._calculated_stale = True
 
     @staticmethod

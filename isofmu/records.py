@@ -17,12 +17,31 @@ CSV_HEADER = "time_s,accel_m_s2"
 _DT_RTOL = 1e-6  # a sample interval may differ from the first by this much (print rounding)
 
 
+def one_line(text):
+    """``text`` with every character that would break or garble a one-line message (newlines,
+    other control and separator characters) written as its escape sequence."""
+    text = str(text)
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+                   for c in text)
+
+
 class RecordError(ValueError):
-    """A record file that cannot be read; the message is 'file:line: what is wrong'."""
+    """A record file that cannot be read; the message is 'file:line: what is wrong' (one line)."""
 
     def __init__(self, path, line, message):
         where = f"{path}:{line}" if line else f"{path}"
-        super().__init__(f"{where}: {message}")
+        super().__init__(one_line(f"{where}: {message}"))
+
+    def __reduce__(self):  # picklable although __init__ takes three arguments (sweep workers)
+        return _record_error, (str(self),)
+
+
+def _record_error(text):
+    err = RecordError.__new__(RecordError)
+    ValueError.__init__(err, text)
+    return err
 
 
 @dataclass
@@ -77,18 +96,33 @@ def _lines(path):
         text = path.read_text(encoding="utf-8-sig", errors="strict")
     except FileNotFoundError:
         raise RecordError(path, 0, "no such file") from None
-    except (OSError, UnicodeDecodeError) as err:
+    except (OSError, UnicodeDecodeError, ValueError) as err:  # ValueError: NUL in the name
         raise RecordError(path, 0, f"cannot be read ({err})") from None
     return text.splitlines()
+
+
+def _check_finite(path, line, accel, dt, what):
+    """The values in m/s2 and the time grid must be finite (a unit or scale factor can overflow
+    values that were finite in the file)."""
+    if not np.all(np.isfinite(accel)):
+        i = int(np.argmin(np.isfinite(accel)))
+        raise RecordError(path, line, f"sample {i + 1} overflows when converted from {what} "
+                          "to m/s2")
+    if not math.isfinite(dt * (len(accel) - 1)):
+        raise RecordError(path, line, f"{len(accel)} samples of dt = {dt!r} s: the duration "
+                          "is not finite")
 
 
 def _check_uniform(path, time, first_line):
     if len(time) < 2:
         raise RecordError(path, 0, f"holds {len(time)} sample(s); a record needs at least two")
-    steps = np.diff(time)
+    with np.errstate(over="ignore", invalid="ignore"):
+        steps = np.diff(time)
     dt = steps[0]
     if not dt > 0:
         raise RecordError(path, first_line + 1, f"time does not increase ({time[0]} -> {time[1]})")
+    if not np.all(np.isfinite(steps)):
+        raise RecordError(path, first_line + 1, f"time step {time[0]} -> {time[1]} is not finite")
     bad = np.nonzero(np.abs(steps - dt) > _DT_RTOL * max(dt, 1e-12) + 1e-12 * abs(time[1:]))[0]
     if len(bad):
         i = int(bad[0])
@@ -150,7 +184,9 @@ def read_at2(path):
                           f"{len(values)} values" + (" (truncated?)" if len(values) < npts else ""))
     if npts < 2:
         raise RecordError(path, 4, f"NPTS = {npts}; a record needs at least two samples")
-    accel = np.array(values) * factor
+    with np.errstate(over="ignore"):
+        accel = np.array(values) * factor
+    _check_finite(path, 4, accel, dt, "g" if factor == G else "cm/s2")
     return Record(np.arange(npts) * dt, accel, dt, str(path),
                   "cm/s2" if factor == 0.01 else "g", description=lines[1].strip())
 
@@ -160,7 +196,12 @@ def read_column(path, dt, units):
     and ``units`` (m/s2, g, cm/s2 or gal) given by the caller."""
     if units not in UNITS:
         raise RecordError(path, 0, f"units {units!r} unknown; use one of {sorted(UNITS)}")
-    if not (isinstance(dt, (int, float)) and dt > 0 and math.isfinite(dt)):
+    try:
+        dt_ok = (isinstance(dt, (int, float)) and not isinstance(dt, bool) and dt > 0
+                 and math.isfinite(dt))
+    except OverflowError:  # an int beyond the float range
+        dt_ok = False
+    if not dt_ok:
         raise RecordError(path, 0, f"dt = {dt!r} must be a positive number of seconds")
     values = []
     for lineno, line in enumerate(_lines(path), start=1):
@@ -171,8 +212,10 @@ def read_column(path, dt, units):
             values.append(_number(path, lineno, text))
     if len(values) < 2:
         raise RecordError(path, 0, f"holds {len(values)} value(s); a record needs at least two")
-    return Record(np.arange(len(values)) * float(dt), np.array(values) * UNITS[units],
-                  float(dt), str(path), units)
+    with np.errstate(over="ignore"):
+        accel = np.array(values) * UNITS[units]
+    _check_finite(path, 0, accel, float(dt), units)
+    return Record(np.arange(len(values)) * float(dt), accel, float(dt), str(path), units)
 
 
 def read_record(path, fmt=None, dt=None, units=None):

@@ -14,11 +14,12 @@ from pathlib import Path
 import numpy as np
 
 from . import kernel, motion
-from .records import UNITS, Record, RecordError, read_record
+from .records import UNITS, Record, RecordError, one_line, read_record
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SCENARIO = ROOT / "scenarios" / "elcentro_isolated_vs_fixed.toml"
 OUTPUT_UNITS = {name: unit for name, unit, _ in kernel.OUTPUTS}
+PEAK_OUTPUTS = [name for name, _, _ in kernel.OUTPUTS if "peak_" in name]
 DEFAULT_OUTPUTS = ["equipment.acceleration", "structure.acceleration", "base.acceleration",
                    "base.displacement"]
 INTEGRATOR_NAMES = {"exact": kernel.EXACT, "newmark": kernel.NEWMARK}
@@ -37,8 +38,18 @@ PAIRS = {"equipment.damping": ("equipment.stiffness", "equipment.mass"),
 MODEL_KEYS = set(kernel.DEFAULTS) | set(DERIVED)
 
 
+#: Most samples of a synthetic motion, and most communication steps of one run: a larger run
+#: would need more memory than a workstation has (the runner keeps every step's outputs).
+MAX_SAMPLES = 10_000_000
+#: FMI 2.0 Integer parameters are 32-bit.
+FMI_INTEGER_MAX = 2**31 - 1
+
+
 class ScenarioError(ValueError):
     """A scenario that cannot be run; str() is one line: 'file: [table] key = value: why'."""
+
+    def __init__(self, message):
+        super().__init__(one_line(message))
 
 
 @dataclass
@@ -115,7 +126,11 @@ class _Checker:
         value = table[key]
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.error(f"{where} {key} = {value!r}", "expected a number")
-        if not math.isfinite(value):
+        try:
+            finite = math.isfinite(value)
+        except OverflowError:  # a TOML integer beyond the float range
+            finite = False
+        if not finite:
             raise self.error(f"{where} {key} = {value!r}", "must be finite")
         if positive and value <= 0:
             raise self.error(f"{where} {key} = {value!r}", "must be positive")
@@ -123,12 +138,14 @@ class _Checker:
             raise self.error(f"{where} {key} = {value!r}", f"must be >= {minimum}")
         return float(value)
 
-    def integer(self, table, where, key, default, minimum=None):
+    def integer(self, table, where, key, default, minimum=None, maximum=None):
         value = table.get(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.error(f"{where} {key} = {value!r}", "expected an integer")
         if minimum is not None and value < minimum:
             raise self.error(f"{where} {key} = {value!r}", f"must be >= {minimum}")
+        if maximum is not None and value > maximum:
+            raise self.error(f"{where} {key} = {value!r}", f"must be <= {maximum}")
         return value
 
     def string(self, table, where, key, default=None, choices=None):
@@ -177,11 +194,12 @@ def _model_value(chk, where, key, value):
                 raise chk.error(f"{where} {key} = {value!r}",
                                 f"must be one of {sorted(INTEGRATOR_NAMES)} (or 1, 2)")
             return INTEGRATOR_NAMES[value]
-        if isinstance(value, bool) or value not in kernel.INTEGRATORS:
+        if isinstance(value, bool) or not isinstance(value, int) or \
+                value not in kernel.INTEGRATORS:
             raise chk.error(f"{where} {key} = {value!r}", 'must be "exact" (1) or "newmark" (2)')
         return value
     if key == "substeps":
-        return chk.integer({key: value}, where, key, 1, minimum=1)
+        return chk.integer({key: value}, where, key, 1, minimum=1, maximum=FMI_INTEGER_MAX)
     return chk.number({key: value}, where, key)
 
 
@@ -271,6 +289,40 @@ def _envelope(chk, table, where):
                  for k in ("rise", "strong", "decay"))
 
 
+def _synthetic(chk, table, where, kind, duration, dt):
+    if kind == "harmonic":
+        return motion.harmonic(chk.number(table, where, "amplitude"),
+                               chk.number(table, where, "frequency", positive=True),
+                               duration, dt, chk.number(table, where, "ramp", 0.0, minimum=0),
+                               chk.number(table, where, "phase", 0.0))
+    if kind == "sine_sweep":
+        return motion.sine_sweep(chk.number(table, where, "amplitude"),
+                                 chk.number(table, where, "start_frequency", positive=True),
+                                 chk.number(table, where, "end_frequency", positive=True),
+                                 duration, dt,
+                                 chk.string(table, where, "method", "log",
+                                            choices={"log", "linear"}),
+                                 chk.number(table, where, "ramp", 0.0, minimum=0))
+    if kind == "white_noise":
+        return motion.white_noise(chk.number(table, where, "rms", positive=True), duration,
+                                  dt, chk.integer(table, where, "seed", 0, minimum=0),
+                                  _envelope(chk, table, where))
+    return motion.kanai_tajimi(chk.number(table, where, "s0", positive=True),
+                               chk.number(table, where, "omega_g", positive=True),
+                               chk.number(table, where, "zeta_g", positive=True),
+                               duration, dt,
+                               chk.integer(table, where, "seed", 0, minimum=0),
+                               _envelope(chk, table, where))
+
+
+def _check_motion(chk, where, rec, when):
+    """A motion whose values overflowed (huge amplitude, scale or frequency) is refused here:
+    the FMU would discard every step with a non-finite input."""
+    if not np.all(np.isfinite(rec.accel)):
+        raise chk.error(where, f"the ground acceleration is not finite{when} (the values "
+                        "overflow)")
+
+
 def ground_motion(chk, table):
     where = "[ground_motion]"
     kind = chk.string(table, where, "type", "record" if "record" in table else None,
@@ -291,30 +343,22 @@ def ground_motion(chk, table):
     else:
         dt = chk.number(table, where, "dt", positive=True)
         duration = chk.number(table, where, "duration", positive=True)
-        if kind == "harmonic":
-            rec = motion.harmonic(chk.number(table, where, "amplitude"),
-                                  chk.number(table, where, "frequency", positive=True),
-                                  duration, dt, chk.number(table, where, "ramp", 0.0, minimum=0),
-                                  chk.number(table, where, "phase", 0.0))
-        elif kind == "sine_sweep":
-            rec = motion.sine_sweep(chk.number(table, where, "amplitude"),
-                                    chk.number(table, where, "start_frequency", positive=True),
-                                    chk.number(table, where, "end_frequency", positive=True),
-                                    duration, dt,
-                                    chk.string(table, where, "method", "log",
-                                               choices={"log", "linear"}),
-                                    chk.number(table, where, "ramp", 0.0, minimum=0))
-        elif kind == "white_noise":
-            rec = motion.white_noise(chk.number(table, where, "rms", positive=True), duration,
-                                     dt, chk.integer(table, where, "seed", 0, minimum=0),
-                                     _envelope(chk, table, where))
-        else:
-            rec = motion.kanai_tajimi(chk.number(table, where, "s0", positive=True),
-                                      chk.number(table, where, "omega_g", positive=True),
-                                      chk.number(table, where, "zeta_g", positive=True),
-                                      duration, dt,
-                                      chk.integer(table, where, "seed", 0, minimum=0),
-                                      _envelope(chk, table, where))
+        samples = duration / dt
+        if not samples <= MAX_SAMPLES:
+            raise chk.error(f"{where} duration = {duration!r}",
+                            f"needs {samples:.3g} samples of dt = {dt!r} s; at most "
+                            f"{MAX_SAMPLES:,} are supported")
+        if round(samples) < 1:
+            raise chk.error(f"{where} duration = {duration!r}", f"is shorter than dt = {dt!r}")
+        with np.errstate(all="ignore"):  # overflow is reported below, as one line
+            try:
+                rec = _synthetic(chk, table, where, kind, duration, dt)
+            except ScenarioError:
+                raise
+            except (ArithmeticError, ValueError) as err:  # overflow; inf - inf in math.fsum
+                raise chk.error(where, f"the {kind} motion cannot be generated with these "
+                                f"values ({type(err).__name__}: {err})") from None
+    _check_motion(chk, where, rec, "")
     if "start" in table or "end" in table:
         start = chk.number(table, where, "start", float(rec.time[0]), minimum=0.0)
         end = chk.number(table, where, "end", float(rec.time[-1]))
@@ -330,9 +374,14 @@ def ground_motion(chk, table):
         target = chk.number(table, where, "scale_to_pga", positive=True)
         if rec.pga == 0:
             raise chk.error(f"{where} scale_to_pga = {target!r}", "the motion is all zeros")
-        rec = rec.scaled(target / rec.pga)
+        with np.errstate(all="ignore"):
+            rec = rec.scaled(target / rec.pga)
+        _check_motion(chk, f"{where} scale_to_pga = {target!r}", rec, " after scaling")
     elif "scale" in table:
-        rec = rec.scaled(chk.number(table, where, "scale"))
+        scale = chk.number(table, where, "scale")
+        with np.errstate(all="ignore"):
+            rec = rec.scaled(scale)
+        _check_motion(chk, f"{where} scale = {scale!r}", rec, " after scaling")
     pad = table.get("pad_zeros", False)
     if not isinstance(pad, bool):
         raise chk.error(f"{where} pad_zeros = {pad!r}", "expected true or false")
@@ -378,6 +427,8 @@ def load(path):
         raise ScenarioError(f"{path}: cannot be read ({err})") from None
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: invalid TOML: {err}") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: invalid TOML: arrays or tables nested too deeply") from None
     chk.keys(data, "top level", TOP_KEYS)
 
     meta = chk.table(data, "top level", "scenario")
@@ -428,6 +479,11 @@ def load(path):
         if "ground_motion" in data:
             raise chk.error("[ground_motion]", "a [frequency_response] scenario makes its own "
                             "harmonic motions; remove [ground_motion]")
+        peaks = [o for o in outputs if o in PEAK_OUTPUTS]
+        if peaks:
+            raise chk.error("[simulation] outputs", f"{peaks[0]} has no steady-state amplitude; "
+                            "a [frequency_response] takes the displacements, velocities, "
+                            "accelerations and forces")
         scenario = Scenario(path, name, description, cases, list(outputs), step=0.0,
                             stop_time=fr.settle + fr.measure, frequency_response=fr)
     else:
@@ -440,6 +496,10 @@ def load(path):
             raise chk.error(f"[simulation] stop_time = {stop!r}",
                             f"is past the end of the ground motion ({rec.time[-1]:g} s); set "
                             "[ground_motion] pad_zeros = true to continue with zero input")
+        if not stop / step <= MAX_SAMPLES:
+            raise chk.error(f"[simulation] stop_time = {stop!r}",
+                            f"needs {stop / step:.3g} steps of {step!r} s; at most "
+                            f"{MAX_SAMPLES:,} are supported")
         n = int(round(stop / step))
         if n < 1:
             raise chk.error(f"[simulation] stop_time = {stop!r}", f"is shorter than one step "
@@ -471,6 +531,14 @@ def load(path):
         if output not in outputs:
             raise chk.error(f"{where} output = {output!r}", "is not in [simulation] outputs")
         stat = chk.string(e, where, "stat", "peak", choices=STATS)
+        # checked here, not after the run: a refused scenario runs and writes nothing
+        if fr is not None and stat != "transmissibility_max_error":
+            raise chk.error(f"{where} stat = {stat!r}", "a [frequency_response] scenario "
+                            "supports 'transmissibility_max_error' only")
+        if fr is None and stat == "transmissibility_max_error":
+            raise chk.error(f"{where} stat = {stat!r}", "needs a [frequency_response]")
+        if stat == "steady_amplitude" and "frequency_rad_s" not in scenario.motion_info:
+            raise chk.error(f"{where} stat = {stat!r}", "needs a harmonic [ground_motion]")
         if ("min" not in e) and ("max" not in e):
             raise chk.error(where, 'give "min", "max" or both')
         low = chk.number(e, where, "min", -math.inf) if "min" in e else -math.inf
@@ -493,7 +561,7 @@ def frequency_response(chk, table):
         chk.keys(freqs, fw, {"from", "to", "count", "spacing"}, required=("from", "to", "count"))
         lo = chk.number(freqs, fw, "from", positive=True)
         hi = chk.number(freqs, fw, "to", positive=True)
-        count = chk.integer(freqs, fw, "count", 2, minimum=2)
+        count = chk.integer(freqs, fw, "count", 2, minimum=2, maximum=MAX_SAMPLES)
         spacing = chk.string(freqs, fw, "spacing", "log", choices={"log", "linear"})
         if hi <= lo:
             raise chk.error(f"{fw} to = {hi!r}", f"must be above from = {lo!r}")
@@ -504,9 +572,19 @@ def frequency_response(chk, table):
     else:
         raise chk.error(f"{where} frequencies = {freqs!r}",
                         "expected a list of rad/s or a table {from, to, count, spacing}")
-    return FrequencyResponse(
+    fr = FrequencyResponse(
         values, chk.number(table, where, "amplitude", 1.0, positive=True),
         chk.number(table, where, "settle", 150.0, positive=True),
         chk.number(table, where, "measure", 10.0, positive=True),
-        chk.integer(table, where, "points_per_period", 50, minimum=8),
+        chk.integer(table, where, "points_per_period", 50, minimum=8, maximum=MAX_SAMPLES),
         chk.number(table, where, "max_step", 0.02, positive=True))
+    duration = fr.settle + fr.measure
+    for omega in values:  # the steps of each run, as isofmu.run makes them
+        h = min(fr.max_step, 2 * math.pi / float(omega) / fr.points_per_period)
+        steps = duration / h if h > 0 else math.inf
+        if not steps <= MAX_SAMPLES:
+            raise chk.error(f"{where} frequencies",
+                            f"the run at {float(omega)!r} rad/s needs {steps:.3g} steps "
+                            f"(settle + measure = {duration!r} s); at most {MAX_SAMPLES:,} are "
+                            "supported")
+    return fr
