@@ -249,12 +249,43 @@ def _solve(a, b):
     return [[x / aug[i][i] for x in aug[i][n:]] for i in range(n)]
 
 
-def expm(a):
-    """Matrix exponential by scaling and squaring with a Taylor core (|A/2^s| <= 1/2).
-
-    The truncated series of degree 20 leaves an error below 1e-25 relative at that norm.
-    """
+def _balance(a):
+    """Diagonal similarity D^-1 A D with powers of two (exact in binary) that evens out row
+    and column norms (Parlett-Reinsch). The state matrix of a structure has stiffness rows
+    of size w^2 next to identity rows; balancing brings its norm near the spectral radius,
+    which keeps the squaring phase of expm from amplifying round-off."""
     n = len(a)
+    a = [row[:] for row in a]
+    d = [1.0] * n
+    for _ in range(100):
+        converged = True
+        for i in range(n):
+            c = sum(abs(a[j][i]) for j in range(n) if j != i)
+            r = sum(abs(a[i][j]) for j in range(n) if j != i)
+            if c == 0.0 or r == 0.0:
+                continue
+            f, total = 1.0, c + r
+            while c < r / 2.0:
+                c, r, f = c * 2.0, r / 2.0, f * 2.0
+            while c > r * 2.0:
+                c, r, f = c / 2.0, r * 2.0, f / 2.0
+            if c + r < 0.95 * total:
+                converged = False
+                d[i] *= f
+                for j in range(n):
+                    a[i][j] /= f
+                    a[j][i] *= f
+        if converged:
+            break
+    return a, d
+
+
+def expm(a):
+    """Matrix exponential: balancing, then scaling and squaring with a Taylor core
+    (|A/2^s| <= 1/2; the truncated series of degree 20 leaves an error below 1e-25 relative
+    at that norm), then the balancing undone: expm(A) = D expm(D^-1 A D) D^-1."""
+    n = len(a)
+    a, d = _balance(a)
     norm = max(sum(abs(x) for x in row) for row in a)
     s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
     scale = 0.5 ** s
@@ -268,7 +299,7 @@ def expm(a):
             break
     for _ in range(s):
         result = _matmul(result, result)
-    return result
+    return [[result[i][j] * d[i] / d[j] for j in range(n)] for i in range(n)]
 
 
 # ----------------------------------------------------------------------------------------------

@@ -96,14 +96,18 @@ class FmuRunner:
 
     def initialize(self, params=None, start_time=0.0, stop_time=None):
         """Reset if already used, set the parameters, and run through initialisation."""
+        from fmpy.fmi1 import FMICallException
         if self._initialised:
             self.fmu.reset()
         self.messages.clear()
         self._initialised = True
-        self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
-        self.set(params or {})
-        self.fmu.enterInitializationMode()
-        self.fmu.exitInitializationMode()
+        try:
+            self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+            self.set(params or {})
+            self.fmu.enterInitializationMode()
+            self.fmu.exitInitializationMode()
+        except FMICallException as err:
+            raise FmuError(err.function, err.status, list(self.messages)) from None
 
     def run(self, accel, step, outputs, params=None, start_time=0.0, progress=None):
         """Drive a fresh run with ``accel[n]`` held over step n; returns an array of shape

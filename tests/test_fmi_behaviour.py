@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from isofmu.runner import FmuRunner
+from isofmu.runner import FmuError, FmuRunner
 from reference import mck
 from scipy.linalg import expm
 
@@ -138,7 +138,7 @@ BAD_PARAMETERS = [
 @pytest.mark.parametrize("params,message", BAD_PARAMETERS)
 def test_bad_parameter_fails_initialisation_with_a_log_line(fmu_path, unzipped, params, message):
     r = FmuRunner(fmu_path, unzip_dir=unzipped)
-    with pytest.raises(FMICallException) as err:
+    with pytest.raises(FmuError) as err:  # the runner's wrap of fmpy's FMICallException
         r.initialize(params)
     assert err.value.function == "fmi2ExitInitializationMode"
     assert err.value.status == 4  # fmi2Fatal: pythonfmu 0.7.0 maps exceptions to it

@@ -64,12 +64,12 @@ def rss():
 STIFF_MASS = (("equipment.stiffness", "equipment.mass", "equipment.damping"),
               ("structure.stiffness", "structure.mass", "structure.damping"),
               ("bearing.stiffness", "base.mass", "bearing.damping"))
-FACTOR = 3.0  # masses and stiffnesses within this factor of Table 22.2 (log-uniform)
+FACTOR = 100.0  # masses and stiffnesses within this factor of Table 22.2 (log-uniform)
 
 
 @st.composite
 def physical_parameters(draw, damped=True):
-    """A valid parameter set around Table 22.2: every mass and stiffness within a factor 3,
+    """A valid parameter set around Table 22.2: every mass and stiffness within a factor 100,
     damping ratios 0-30 % (or none), isolated or fixed base."""
     p = dict(kernel.DEFAULTS)
     for k, m, c in STIFF_MASS:
@@ -149,14 +149,16 @@ def test_undamped_free_vibration_conserves_energy(p, h, integrator, seed):
     """Exact map and average-acceleration Newmark (gamma 1/2, beta 1/4) conserve the energy of
     the undamped system: to 1e-9 over 1000 steps of up to 0.1 s (a search for the worst case
     found 2.3e-10); for longer steps each step may change it by round-off, which grows with
-    the step (kappa; the worst case found drifted 2.2 n eps kappa)."""
+    the step (kappa). Over masses and stiffnesses within a factor 100 of Table 22.2 the worst
+    cases found drifted 8.3 n eps kappa (hypothesis) and 8.0 (300 random draws); the bound
+    allows 32, while a wrong integrator drifts by O(h^2) or O(1)."""
     p = dict(p, integrator=integrator)
     step = kernel.Kernel(p).stepper(h)
     buf = [0.0] * kernel.N_OUTPUTS
     buf[:6] = initial_state(seed, p).tolist()
     e0 = energy(p, buf[:6])
     n = 1000
-    tol = 1e-9 if h <= 0.1 else max(1e-9, 8 * n * EPS * kappa(p, h))
+    tol = 1e-9 if h <= 0.1 else max(1e-9, 32 * n * EPS * kappa(p, h))
     for i in range(1, n + 1):
         step(buf, 0, 0.0)
         if i % 100 == 0:
@@ -797,9 +799,6 @@ REGRESSIONS = [
     ("kanai-tajimi-overflow", '[ground_motion]\ntype = "kanai_tajimi"\ns0 = 0.01\n'
      'omega_g = 1e200\nzeta_g = 0.6\nduration = 1.0\ndt = 0.01\n',
      "the kanai_tajimi motion cannot be generated"),
-    ("kanai-tajimi-inf-minus-inf", '[ground_motion]\ntype = "kanai_tajimi"\ns0 = 0.01\n'
-     'omega_g = 1e20\nzeta_g = 0.6\nduration = 1.0\ndt = 0.01\n',
-     "the kanai_tajimi motion cannot be generated with these values (ValueError"),
     ("scale-overflow", HARMONIC.format(duration=2.0, dt=0.01).replace(
         "amplitude = 1.0", "amplitude = 100.0") + "scale = 1e308\n",
      "[ground_motion] scale = 1e+308: the ground acceleration is not finite after scaling"),
@@ -829,6 +828,17 @@ REGRESSIONS = [
     ("frequency-response-steps", '[frequency_response]\nfrequencies = [1e300]\n',
      "the run at 1e+300 rad/s needs"),
 ]
+
+
+def test_a_very_stiff_kanai_tajimi_filter_still_gives_a_finite_motion(workdir):
+    """omega_g = 1e20 once made the filter's matrix exponential return inf - inf; with the
+    kernel's balancing it is computed, and the motion is finite."""
+    path = workdir / "kt.toml"
+    path.write_text('[ground_motion]\ntype = "kanai_tajimi"\ns0 = 0.01\nomega_g = 1e20\n'
+                    'zeta_g = 0.6\nduration = 1.0\ndt = 0.01\n')
+    scenario = load_or_error(path)
+    assert not isinstance(scenario, Exception), scenario
+    assert np.all(np.isfinite(scenario.motion.accel))
 
 
 @pytest.mark.parametrize("text,message", [r[1:] for r in REGRESSIONS],

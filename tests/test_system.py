@@ -177,7 +177,7 @@ def test_source_output_is_the_record_at_the_communication_point(source_fmu):
 def test_source_refusals_leave_the_process_usable(source_fmu, tmp_path):
     import fmpy
     from fmpy.fmi1 import FMICallException
-    from isofmu.runner import FmuRunner
+    from isofmu.runner import FmuError, FmuRunner
     path, _ = source_fmu
     unzipped = fmpy.extract(str(path), str(tmp_path / "unzipped"))
     refusals = [({"scale": math.nan}, {}, "fmi2ExitInitializationMode",
@@ -189,7 +189,7 @@ def test_source_refusals_leave_the_process_usable(source_fmu, tmp_path):
     for i in range(90):  # the wrapper's double release would crash within a few cycles
         params, later, function, message = refusals[i % 3]
         r = FmuRunner(path, instance_name=f"refused{i}", unzip_dir=unzipped)
-        with pytest.raises(FMICallException) as err:
+        with pytest.raises((FMICallException, FmuError)) as err:
             r.initialize(params)
             r.set(later)
         assert (err.value.function, err.value.status) == (function, 4)  # fmi2Fatal (pythonfmu)
