@@ -8,6 +8,9 @@ pass/fail test).
   plain-numpy loop of the same recurrence;
 * fmi2Instantiate + fmi2FreeInstance, and fmi2Reset + re-initialisation.
 Per-step numbers are the best of several repeats with the set-up (a 1-step run) subtracted.
+On these virtual machines the speed drifts by up to 1.5x over seconds (the C FMU's too), so the
+fmpy-loop runs of our FMU and of the C FMU are interleaved, many times, and each one's best is
+compared; the median is printed next to it.
 """
 
 import argparse
@@ -32,18 +35,24 @@ def best(fn, repeat):
     return min(times)
 
 
-def simulate_cost(fmu, t, a, repeat, **start):
-    """µs per step of fmpy.simulate_fmu (best of repeat, minus a 1-step run)."""
+def simulate_costs(fmus, t, a, repeat):
+    """{label: (best, median) us per step of fmpy.simulate_fmu}, the labels' runs interleaved;
+    a 1-step run's time (the set-up) is subtracted from each full run."""
     import fmpy
-    md = fmpy.read_model_description(str(fmu))
-    unzip = fmpy.extract(str(fmu))
     sig = np.array(list(zip(t, a)), dtype=[("time", float), ("ground_acceleration", float)])
-
-    def go(stop):
-        return lambda: fmpy.simulate_fmu(unzip, model_description=md, stop_time=stop,
-                                         output_interval=0.02, input=sig, start_values=start)
-    full, one = best(go(t[-1]), repeat), best(go(0.02), repeat)
-    return (full - one) / (len(t) - 2) * 1e6, one * 1e3
+    prepared = {label: (fmpy.read_model_description(str(f)), fmpy.extract(str(f)), start)
+                for label, (f, start) in fmus.items()}
+    samples = {label: [] for label in fmus}
+    for _ in range(repeat):
+        for label, (md, unzip, start) in prepared.items():
+            times = []
+            for stop in (t[-1], 0.02):
+                t0 = time.perf_counter()
+                fmpy.simulate_fmu(unzip, model_description=md, stop_time=stop,
+                                  output_interval=0.02, input=sig, start_values=start)
+                times.append(time.perf_counter() - t0)
+            samples[label].append((times[0] - times[1]) / (len(t) - 2) * 1e6)
+    return {label: (min(v), statistics.median(v)) for label, v in samples.items()}
 
 
 def instantiate_cost(fmu, n=50):
@@ -137,7 +146,7 @@ def c_reference(dest):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=15)
     args = parser.parse_args(argv)
     from .build import ensure_built
     from .records import read_csv
@@ -145,20 +154,22 @@ def main(argv=None):
     fmu = ensure_built()
     rec = read_csv(ROOT / "records" / "elcentro_1940_ns.csv")
     t, a = rec.time, rec.accel
-    print(f"El Centro: {len(t) - 1} steps of {rec.dt} s; best of {args.repeat}\n")
-    print("fmpy.simulate_fmu, per step (set-up subtracted):")
-    ours = {}
-    for integrator, name in ((1, "exact"), (2, "newmark")):
-        ours[name], setup = simulate_cost(fmu, t, a, args.repeat, integrator=integrator)
-        print(f"  IsolatedStructureEquipment, {name:8s} {ours[name]:7.2f} us/step  "
-              f"(set-up {setup:.1f} ms)")
+    print(f"El Centro: {len(t) - 1} steps of {rec.dt} s; {args.repeat} interleaved repeats\n")
+    print("fmpy.simulate_fmu, per step (set-up subtracted): best (median)")
+    fmus = {"exact": (fmu, {"integrator": 1}), "newmark": (fmu, {"integrator": 2})}
     cfmu = c_reference(ROOT / "dist" / "bench")
     if cfmu is not None:
-        c_cost, setup = simulate_cost(cfmu, t, a, args.repeat)
-        print(f"  hand-written C FMU (Newmark)        {c_cost:7.2f} us/step  "
-              f"(set-up {setup:.1f} ms)")
-        for name, cost in ours.items():
-            print(f"  ratio {name} / C: {cost / c_cost:.2f}  (target <= 1.6)")
+        fmus["C"] = (cfmu, {})
+    costs = simulate_costs(fmus, t, a, args.repeat)
+    names = {"exact": "IsolatedStructureEquipment, exact  ",
+             "newmark": "IsolatedStructureEquipment, newmark",
+             "C": "hand-written C FMU (Newmark)       "}
+    for label, (low, mid) in costs.items():
+        print(f"  {names[label]} {low:7.2f} us/step  ({mid:.2f})")
+    if cfmu is not None:
+        for label in ("exact", "newmark"):
+            print(f"  ratio {label} / C: {costs[label][0] / costs['C'][0]:.2f} "
+                  f"(medians {costs[label][1] / costs['C'][1]:.2f}; target <= 1.6)")
     lean, reset = runner_costs(fmu, a, args.repeat)
     print(f"\nlean runner (isofmu.runner, 4 outputs): {lean:7.2f} us/step")
     do_step, stepper = kernel_costs(fmu, a, args.repeat)
