@@ -128,8 +128,8 @@ def _check_uniform(path, time, first_line):
         i = int(bad[0])
         raise RecordError(path, first_line + i + 1, f"non-uniform time step: {time[i]} -> "
                           f"{time[i + 1]} (step {steps[i]:.6g} s, expected {dt:.6g} s)")
-    # the grid as the nominal dt defines it (removes print rounding from the time column)
-    return float(dt)
+    # the nominal step: the first one without its print rounding (0.019999999999999574 -> 0.02)
+    return float(f"{dt:.12g}")
 
 
 def read_csv(path):
@@ -151,7 +151,11 @@ def read_csv(path):
         a.append(_number(path, lineno, cells[1]))
     time = np.array(t)
     dt = _check_uniform(path, time, 2)
-    return Record(time, np.array(a), dt, str(path))
+    notes = []
+    if time[0] != 0.0:  # a record starts at its first sample: t = 0 there
+        notes.append(f"time column starts at {time[0]!r} s: shifted to start at 0")
+    # the uniform grid of the nominal step (the column's print rounding removed)
+    return Record(np.arange(len(time)) * dt, np.array(a), dt, str(path), notes=notes)
 
 
 _NPTS_DT = (re.compile(r"NPTS\s*=\s*(\d+)\s*,\s*DT\s*=\s*([-+0-9.Ee]+)", re.I),

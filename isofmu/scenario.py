@@ -336,6 +336,12 @@ def ground_motion(chk, table):
             chk.string(table, where, "units", choices=set(UNITS))
         dt = chk.number(table, where, "dt", positive=True) if "dt" in table else None
         fmt = chk.string(table, where, "format", "", choices={"", "csv", "at2", "column"})
+        actual = fmt or {".csv": "csv", ".at2": "at2"}.get(path.suffix.lower(), "column")
+        for key in ("units", "dt"):
+            if key in table and actual != "column":
+                raise chk.error(f"{where} {key} = {table[key]!r}",
+                                f"a {actual} record states its own {key}; only a single-column "
+                                "record takes it from the scenario")
         try:
             rec = read_record(path, fmt or None, dt=dt, units=units)
         except RecordError as err:
@@ -455,6 +461,8 @@ def load(path):
     raw_cases = data.get("case", [{"name": "default"}])
     if not isinstance(raw_cases, list) or not all(isinstance(c, dict) for c in raw_cases):
         raise chk.error("[[case]]", "cases must be written as [[case]] tables")
+    if not raw_cases:
+        raise chk.error("case = []", "give at least one [[case]] (or none: one default case)")
     cases, seen = [], set()
     for i, raw in enumerate(raw_cases, start=1):
         raw = dict(raw)

@@ -103,6 +103,9 @@ def _flatten_axes(table, prefix=""):
 def _sweep_expectations(chk, scenario, axes, raw):
     if isinstance(raw, dict):
         raw = [raw]
+    if not isinstance(raw, list):
+        raise chk.error(f"[sweep] expect = {raw!r}", "expectations must be written as "
+                        "[[sweep.expect]] tables")
     out = []
     for i, e in enumerate(raw, start=1):
         where = f"[[sweep.expect]] #{i}"

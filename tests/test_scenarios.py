@@ -327,3 +327,27 @@ def test_harmonic_bounds_hold_the_damped_frequency_response(name):
             assert hi - lo <= 0.03 * expected, e
         else:
             assert expected < 0.05 * frf["equipment.acceleration"], e
+
+
+def test_a_record_starting_later_is_shifted_to_zero(tmp_path):
+    (tmp_path / "late.csv").write_text("time_s,accel_m_s2\n5.00,0.0\n5.02,1.0\n5.04,-1.0\n"
+                                       "5.06,0.5\n")
+    s = load(write(tmp_path, '[ground_motion]\nrecord = "late.csv"\n'))
+    assert list(s.motion.time) == [0.0, 0.02, 0.04, 0.06] and s.stop_time == pytest.approx(0.06)
+    assert list(s.motion.accel) == [0.0, 1.0, -1.0, 0.5]
+    assert "shifted to start at 0" in s.motion_info["notes"][0]
+
+
+@pytest.mark.parametrize("extra,message", [
+    ('units = "g"', 'units = \'g\': a csv record states its own units'),
+    ("dt = 0.01", "dt = 0.01: a csv record states its own dt"),
+])
+def test_units_and_dt_only_for_single_columns(tmp_path, extra, message):
+    with pytest.raises(ScenarioError, match=message):
+        load(write(tmp_path, GOOD.replace('record = "records/elcentro_1940_ns.csv"',
+                                          f'record = "records/elcentro_1940_ns.csv"\n{extra}')))
+
+
+def test_an_empty_case_list_is_refused(tmp_path):
+    with pytest.raises(ScenarioError, match=r"give at least one \[\[case\]\]"):
+        load(write(tmp_path, "case = []\n" + GOOD))
