@@ -305,12 +305,14 @@ def is_stale(path=DEFAULT_FMU, expected=None):
     return guid != "{" + (expected or source_guid()) + "}"
 
 
-def ensure_built(path=DEFAULT_FMU):
-    """Build the FMU in a separate process if it is missing or stale (pythonfmu imports the
-    slave module into the building interpreter; simulation must not share it)."""
-    if is_stale(path):
-        subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--only", "structure",
-                        "--dest", str(path)], check=True)
+def ensure_built(path=DEFAULT_FMU, which="structure", expected=None):
+    """Build the FMU (``which``: "structure" or "source", whose GUID is ``expected``) in a
+    separate process if it is missing or stale (pythonfmu imports the slave module into the
+    building interpreter; simulation must not share it)."""
+    if is_stale(path, expected):
+        dest = "--dest" if which == "structure" else "--source-dest"
+        subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--only", which, dest,
+                        str(path)], check=True)
     return Path(path)
 
 

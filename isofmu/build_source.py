@@ -7,8 +7,6 @@ The packaging, completion, documentation and validation are ``isofmu.build``'s; 
 holds the source's own tables.
 """
 
-import subprocess
-import sys
 import uuid
 from pathlib import Path
 
@@ -134,9 +132,5 @@ def is_stale(path=DEFAULT_SOURCE_FMU):
 
 
 def ensure_built(path=DEFAULT_SOURCE_FMU):
-    """Build the FMU in a separate process if it is missing or stale (pythonfmu imports the
-    slave module into the building interpreter; simulation must not share it)."""
-    if is_stale(path):
-        subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--only", "source",
-                        "--source-dest", str(path)], check=True)
-    return Path(path)
+    """Build the FMU in a separate process if it is missing or stale."""
+    return _build.ensure_built(path, "source", source_guid())

@@ -37,6 +37,15 @@ def _fmu(args, model_name="IsolatedStructureEquipment"):
     return fmu, None
 
 
+def _out_and_fmu(args, scenario):
+    """(out, fmu, None), or (None, None, exit code) after a one-line error."""
+    out = Path(args.out) if args.out else Path("results") / scenario.name
+    if out.exists() and not out.is_dir():
+        return None, None, _error(f"--out {out}: exists and is not a folder")
+    fmu, code = _fmu(args)
+    return out, fmu, code
+
+
 def _modal(args):
     from . import model
     p = model.parameters({"fixed_base": args.fixed_base})
@@ -62,10 +71,7 @@ def _run(args):
         args.resume = False
         args.scenario = str(path)
         return _sweep(args)
-    out = Path(args.out) if args.out else Path("results") / scenario.name
-    if out.exists() and not out.is_dir():
-        return _error(f"--out {out}: exists and is not a folder")
-    fmu, code = _fmu(args)
+    out, fmu, code = _out_and_fmu(args, scenario)
     if fmu is None:
         return code
     try:
@@ -109,10 +115,7 @@ def _sweep(args):
                       "run)")
     if args.workers is not None and args.workers < 1:
         return _error(f"--workers {args.workers}: must be at least 1")
-    out = Path(args.out) if args.out else Path("results") / scenario.name
-    if out.exists() and not out.is_dir():
-        return _error(f"--out {out}: exists and is not a folder")
-    fmu, code = _fmu(args)
+    out, fmu, code = _out_and_fmu(args, scenario)
     if fmu is None:
         return code
     try:

@@ -251,7 +251,7 @@ def run_fmpy(ssp):
     return out
 
 
-def _time_series(observer, slave, vr, n_steps):
+def libcosim_time_series(observer, slave, vr, n_steps):
     """{step: (time_ns, value)} for steps 0..n_steps. libcosimpy 0.0.6 trims a returned window
     by the count of step numbers equal to 0: fetch until every step is there."""
     got, first = {}, 0
@@ -300,7 +300,7 @@ def run_libcosim(ssp, values=()):
         raise RuntimeError(f"libcosim stopped at {execution.status().current_time} ns")
     out = {}
     for name in names:
-        samples = _time_series(series, *refs[name], n)
+        samples = libcosim_time_series(series, *refs[name], n)
         if "time" not in out:
             out["time"] = np.array([samples[k][0] for k in range(n + 1)]) / 1e9
         out[name] = np.array([samples[k][1] for k in range(n + 1)])

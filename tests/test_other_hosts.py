@@ -26,6 +26,8 @@ import fmpy
 import numpy as np
 import pytest
 
+from isofmu.system import libcosim_time_series  # libcosimpy 0.0.6 drops a sample
+
 HERE = Path(__file__).resolve().parent
 HOST_C = HERE / "c_host" / "host.c"
 H = 0.02
@@ -76,22 +78,6 @@ def assert_agrees(got, ref, outputs):
 
 # -- libcosim ----------------------------------------------------------------------------------
 
-def time_series(observer, slave, vr, n_steps):
-    """{step: (time_ns, value)} for steps 0..n_steps. libcosimpy 0.0.6 trims a returned window
-    by the count of step numbers equal to 0, so the window starting at step 0 loses its last
-    sample: fetch until every step is there."""
-    got, first = {}, 0
-    while first <= n_steps:
-        times, steps, values = observer.time_series_real_samples(
-            slave, vr, from_step=first, sample_count=n_steps + 1 - first)
-        if not steps:
-            break
-        got.update(zip(steps, zip(times, values)))
-        first = max(steps) + 1
-    assert sorted(got) == list(range(n_steps + 1)), (vr, len(got))
-    return got
-
-
 @pytest.mark.parametrize("case", list(CASES))
 def test_libcosim_matches_fmpy(fmu_path, elcentro, model, fmpy_reference, case, capfd):
     from libcosimpy.CosimEnums import CosimErrorCode, CosimVariableType
@@ -141,7 +127,7 @@ def test_libcosim_matches_fmpy(fmu_path, elcentro, model, fmpy_reference, case, 
 
     got = np.empty((n_steps + 1, len(vouts)))
     for j, vr in enumerate(vouts):
-        series = time_series(observer, index, vr, n_steps)
+        series = libcosim_time_series(observer, index, vr, n_steps)
         assert [series[n][0] for n in range(n_steps + 1)] == [n * H_NS for n in
                                                               range(n_steps + 1)]
         got[:, j] = [series[n][1] for n in range(n_steps + 1)]
