@@ -154,8 +154,9 @@ def read_csv(path):
     notes = []
     if time[0] != 0.0:  # a record starts at its first sample: t = 0 there
         notes.append(f"time column starts at {time[0]!r} s: shifted to start at 0")
-    # the uniform grid of the nominal step (the column's print rounding removed)
-    return Record(np.arange(len(time)) * dt, np.array(a), dt, str(path), notes=notes)
+    # the uniform grid of the nominal step, on 12 decimals as a file would print it
+    return Record(np.round(np.arange(len(time)) * dt, 12), np.array(a), dt, str(path),
+                  notes=notes)
 
 
 _NPTS_DT = (re.compile(r"NPTS\s*=\s*(\d+)\s*,\s*DT\s*=\s*([-+0-9.Ee]+)", re.I),

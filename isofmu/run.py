@@ -180,7 +180,7 @@ class Progress:
 
 def run_time_history(scenario, runner, progress):
     n = int(round(scenario.stop_time / scenario.step))
-    times = np.arange(n + 1) * scenario.step
+    times = np.round(np.arange(n + 1) * scenario.step, 12)  # 0.06, not 0.06000000000000001
     u = input_at(scenario.motion, times[:-1], scenario.motion_info["pad_zeros"])
     names = scenario.outputs + [o for o in PEAK_OUTPUTS if o not in scenario.outputs]
     results = {}
