@@ -231,7 +231,7 @@ class IsolatedStructureEquipment(Fmi2Slave):
 
     @_entry_point
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self._start_time = start_time
+        pass  # the model does not depend on absolute time
 
     def _require_init(self, function):
         if self._mode != _INIT:

@@ -46,6 +46,26 @@ def _out_and_fmu(args, scenario):
     return out, fmu, code
 
 
+def _carry_out(job, out, scheduler=None):
+    """(result, None) of job(), or (None, exit code) after a one-line message: 2 for bad input
+    or an unwritable --out, 3 when the FMU fails."""
+    from .records import RecordError
+    from .runner import FmuError
+    from .scenario import ScenarioError
+    try:
+        return job(), None
+    except (ScenarioError, RecordError) as err:
+        return None, _error(err)
+    except FmuError as err:
+        print(f"isofmu: the FMU failed: {err}", file=sys.stderr)
+        return None, 3
+    except OSError as err:
+        if scheduler and not isinstance(err, (FileNotFoundError, PermissionError,
+                                              NotADirectoryError, FileExistsError)):
+            return None, _error(f"--scheduler {scheduler}: {err}")  # e.g. nothing listens
+        return None, _error(f"--out {out}: cannot write the results ({err.strerror or err})")
+
+
 def _modal(args):
     from . import model
     p = model.parameters({"fixed_base": args.fixed_base})
@@ -58,7 +78,6 @@ def _modal(args):
 def _run(args):
     from .records import RecordError
     from .run import format_summary, run
-    from .runner import FmuError
     from .scenario import DEFAULT_SCENARIO, ScenarioError, load
 
     path = Path(args.scenario) if args.scenario else DEFAULT_SCENARIO
@@ -74,15 +93,9 @@ def _run(args):
     out, fmu, code = _out_and_fmu(args, scenario)
     if fmu is None:
         return code
-    try:
-        summary = run(scenario, fmu, out, quiet=args.quiet)
-    except (ScenarioError, RecordError) as err:
-        return _error(err)
-    except FmuError as err:
-        print(f"isofmu: the FMU failed: {err}", file=sys.stderr)
-        return 3
-    except OSError as err:
-        return _error(f"--out {out}: cannot write the results ({err.strerror or err})")
+    summary, code = _carry_out(lambda: run(scenario, fmu, out, quiet=args.quiet), out)
+    if summary is None:
+        return code
     print(format_summary(summary))
     print(f"results in {out}/: {', '.join(summary['files'])}")
     failed = [e for e in summary["expectations"] if not e["passed"]]
@@ -102,9 +115,6 @@ def _load_or_error(path):
 
 
 def _sweep(args):
-    from .records import RecordError
-    from .runner import FmuError
-    from .scenario import ScenarioError
     from .sweep import format_summary, run_sweep
 
     scenario, code = _load_or_error(Path(args.scenario))
@@ -118,19 +128,11 @@ def _sweep(args):
     out, fmu, code = _out_and_fmu(args, scenario)
     if fmu is None:
         return code
-    try:
-        summary = run_sweep(scenario, fmu, out, workers=args.workers, scheduler=args.scheduler,
-                            resume=args.resume, quiet=args.quiet)
-    except (ScenarioError, RecordError) as err:
-        return _error(err)
-    except FmuError as err:
-        print(f"isofmu: the FMU failed: {err}", file=sys.stderr)
-        return 3
-    except OSError as err:
-        if args.scheduler and not isinstance(err, (FileNotFoundError, PermissionError,
-                                                   NotADirectoryError, FileExistsError)):
-            return _error(f"--scheduler {args.scheduler}: {err}")  # e.g. nothing listens
-        return _error(f"--out {out}: cannot write the results ({err.strerror or err})")
+    summary, code = _carry_out(
+        lambda: run_sweep(scenario, fmu, out, workers=args.workers, scheduler=args.scheduler,
+                          resume=args.resume, quiet=args.quiet), out, args.scheduler)
+    if summary is None:
+        return code
     print(format_summary(summary))
     print(f"results in {out}/: sweep.csv, summary.json, sweep.png")
     if args.check and not all(e["passed"] for e in summary["expectations"]):
@@ -176,7 +178,7 @@ def _design(args):
                       "and the guideline (eq. 22.26) are undefined")
     calc = dict(zip([c[0] for c in kernel.CALCULATED], kernel.calculated_parameters(p)))
     n = 2 if p["fixed_base"] else 3
-    print(f"natural frequencies (eq. 22.12): " +
+    print("natural frequencies (eq. 22.12): " +
           ", ".join(f"{calc[f'natural_frequency[{i}]']:.4f}" for i in range(1, n + 1)) +
           f" rad/s ({'fixed base' if p['fixed_base'] else 'isolated'})")
     print(f"w_e = {calc['equipment.frequency']:.4f}, w_s = {calc['structure.frequency']:.4f}, "

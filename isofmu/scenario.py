@@ -461,7 +461,7 @@ def load(path):
         if o not in OUTPUT_UNITS:
             close = difflib.get_close_matches(o, sorted(OUTPUT_UNITS), n=1)
             hint = f' (did you mean "{close[0]}"?)' if close else ""
-            raise chk.error(f"[simulation] outputs", f'unknown output "{o}"{hint}')
+            raise chk.error("[simulation] outputs", f'unknown output "{o}"{hint}')
 
     raw_cases = data.get("case", [{"name": "default"}])
     if not isinstance(raw_cases, list) or not all(isinstance(c, dict) for c in raw_cases):

@@ -25,7 +25,7 @@ import numpy as np
 
 from . import kernel
 from .run import Progress, Staging, fmu_info, save_figure, strict_json, write_text
-from .scenario import (DERIVED, MODEL_KEYS, OUTPUT_UNITS, ScenarioError, _Checker, input_at,
+from .scenario import (MODEL_KEYS, OUTPUT_UNITS, ScenarioError, _Checker, input_at,
                        model_layer, resolve_parameters)
 
 PARTIAL = "sweep.partial.csv"

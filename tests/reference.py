@@ -75,7 +75,7 @@ def newmark_response(M, K, C, accel, h, gamma=0.5, beta=0.25, substeps=1):
     hs = h / substeps
     x = np.zeros(n)
     v = np.zeros(n)
-    xs, vs, acc = [x.copy()], [v.copy()], [np.zeros(n)]
+    xs, vs = [x.copy()], [v.copy()]
     keff = M + gamma * hs * C + beta * hs**2 * K
     for u in accel:
         p = -M @ r * u

@@ -106,7 +106,6 @@ def test_model_structure_is_complete_and_outputs_have_no_direct_feedthrough(md):
 def test_documentation_inside_the_fmu(fmu_path, md):
     with zipfile.ZipFile(fmu_path) as z:
         doc = z.read("documentation/index.html").decode()
-        names = z.namelist()
     for sv in md.find("ModelVariables"):
         assert f"<code>{sv.get('name')}</code>" in doc
     assert "LD_PRELOAD" in doc and "PYTHONHOME" in doc and "held" in doc and "eq. 22.11" in doc

@@ -15,7 +15,6 @@ import pytest
 
 from conftest import ROOT
 from isofmu import cli, sweep as sweep_module
-from isofmu.scenario import load
 from reference import TABLE_22_2, mck, zoh_response
 
 COARSE = """
@@ -109,7 +108,7 @@ def test_full_fig22_14_scenario_reproduces_the_handbook(tmp_path, fmu_path):
 
 
 def test_local_processes_and_dask_give_identical_results(tmp_path, fmu_path):
-    from distributed import Client, LocalCluster
+    from distributed import LocalCluster
     path = coarse(tmp_path, count=6)
     outs = []
     for workers in (1, 2):
