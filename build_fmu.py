@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Build dist/IsolatedStructureEquipment.fmu (and the system example's dist/GroundMotionSource.fmu)
-with pythonfmu, complete their model descriptions and validate them; exits non-zero on any
-problem. See isofmu/build.py; --help for the options."""
+"""Build dist/IsolatedStructureEquipment.fmu and the system example's dist/GroundMotionSource.fmu
+with pythonfmu, write their model descriptions from the interface tables and validate them; exits
+non-zero on any problem. See isofmu/build.py; --help for the options."""
 
 from isofmu.build import main
 

@@ -23,7 +23,6 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def best(fn, repeat):
@@ -92,15 +91,19 @@ def runner_costs(fmu, a, repeat):
 def kernel_costs(fmu, a, repeat):
     """The slave's do_step called directly, and the bare stepper closure (µs per step)."""
     import fmpy
+    from .fmu.structure_interface import VARIABLES
+    from .fmu.variables import value_reference
     resources = Path(fmpy.extract(str(fmu))) / "resources"
+    entry = (resources / "slavemodule.txt").read_text().strip()
     code = f"""
-import sys, time
+import importlib, sys, time
 sys.path.insert(0, {str(resources)!r})
-import isofmu_slave
-m = isofmu_slave.IsolatedStructureEquipment(instance_name="k", resources={str(resources)!r})
+entry = importlib.import_module({entry!r})
+m = entry.IsolatedStructureEquipment(instance_name="k", resources={str(resources)!r})
+m.enter_initialization_mode()
 m.exit_initialization_mode()
 a = {a.tolist()!r}
-vr = m.vr_input
+vr = {value_reference(VARIABLES, "ground_acceleration")}
 best_step = best_do = 1e9
 for _ in range({repeat}):
     t0 = time.perf_counter()
@@ -108,7 +111,7 @@ for _ in range({repeat}):
         m.set_real([vr], [u])
         m.do_step(i * 0.02, 0.02)
     best_do = min(best_do, time.perf_counter() - t0)
-    step, buf = m._step, [0.0] * 15
+    step, buf = m._kernel.step, [0.0] * 15
     t0 = time.perf_counter()
     for u in a:
         step(buf, 0, u)
@@ -121,9 +124,10 @@ print(best_do / len(a) * 1e6, best_step / len(a) * 1e6)
 
 
 def numpy_loop_cost(a, repeat):
-    from . import kernel
-    phi, gam = (np.array(x) for x in kernel.exact_map(dict(kernel.DEFAULTS), 0.02))
-    rows = np.array(kernel.output_rows(dict(kernel.DEFAULTS))[0])
+    from .fmu import kernel
+    from .fmu.structure_interface import DEFAULTS
+    phi, gam = (np.array(x) for x in kernel.exact_map(dict(DEFAULTS), 0.02))
+    rows = np.array(kernel.output_rows(dict(DEFAULTS))[0])
 
     def loop():
         z = np.zeros(6)
@@ -135,7 +139,11 @@ def numpy_loop_cost(a, repeat):
 
 
 def c_reference(dest):
-    script = ROOT / "bench" / "c_reference" / "build.py"
+    from . import paths
+    if paths.CHECKOUT is None:
+        print("  (C reference FMU not built: bench/c_reference/ is in a checkout only)")
+        return None
+    script = paths.CHECKOUT / "bench" / "c_reference" / "build.py"
     run = subprocess.run([sys.executable, str(script), "--dest", str(dest)], capture_output=True,
                          text=True)
     if run.returncode != 0:
@@ -148,16 +156,18 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=15)
     args = parser.parse_args(argv)
+    from . import paths
     from .build import ensure_built
+    from .fmus import STRUCTURE
     from .records import read_csv
 
-    fmu = ensure_built()
-    rec = read_csv(ROOT / "records" / "elcentro_1940_ns.csv")
+    fmu = ensure_built(STRUCTURE)
+    rec = read_csv(paths.ELCENTRO)
     t, a = rec.time, rec.accel
     print(f"El Centro: {len(t) - 1} steps of {rec.dt} s; {args.repeat} interleaved repeats\n")
     print("fmpy.simulate_fmu, per step (set-up subtracted): best (median)")
     fmus = {"exact": (fmu, {"integrator": 1}), "newmark": (fmu, {"integrator": 2})}
-    cfmu = c_reference(ROOT / "dist" / "bench")
+    cfmu = c_reference(paths.dist() / "bench")
     if cfmu is not None:
         fmus["C"] = (cfmu, {})
     costs = simulate_costs(fmus, t, a, args.repeat)

@@ -1,9 +1,9 @@
 """Physics of the isolated structure-equipment system (Vibration and Shock Handbook, 2005, sec. 22.3).
 
 Standard library only: this module runs inside the FMU, in whatever CPython the host embeds
-(numpy inside an FMU can crash a C host when the interpreter unloads). The host-side package
-``isofmu`` imports the same module, so the parameter table, the matrices and the discretisation
-exist once.
+(numpy inside an FMU can crash a C host when the interpreter unloads). The host-side tools import
+the same module (``isofmu.fmu.kernel``), so the matrices and the discretisation exist once; the
+parameters and outputs are declared in ``structure_interface``.
 
 Model (eq. 22.11), displacements relative to the ground, x = (x_e, x_s, x_b):
 
@@ -23,92 +23,10 @@ The fixed-base variant (eq. 22.14) keeps the six-entry state with x_b = v_b = 0 
 
 import math
 
-# ----------------------------------------------------------------------------------------------
-# Interface tables: the names are the FMU's public contract (the slave registers them in order).
-# ----------------------------------------------------------------------------------------------
+from .structure_interface import DEFAULTS, EXACT, INTEGRATORS, MASSES, NEWMARK, OUTPUT_NAMES, PHYSICAL
 
-#: Physical parameters of Table 22.2 (SI): name -> (default, unit, description).
-PHYSICAL_PARAMETERS = (
-    ("equipment.mass", 3000.0, "kg", "m_e: mass of the equipment (Table 22.2)"),
-    ("equipment.stiffness", 8.258e6, "N/m", "k_e: stiffness of the equipment mounting"),
-    ("equipment.damping", 1.574e4, "N.s/m", "c_e: damping of the equipment mounting"),
-    ("structure.mass", 300000.0, "kg", "m_s: mass of the superstructure"),
-    ("structure.stiffness", 3.3030e7, "N/m", "k_s: lateral stiffness of the superstructure"),
-    ("structure.damping", 3.1479e5, "N.s/m", "c_s: damping of the superstructure"),
-    ("base.mass", 100000.0, "kg", "m_b: mass of the base mat"),
-    ("bearing.stiffness", 2.546e6, "N/m", "k_b: lateral stiffness of the elastomeric bearings"),
-    ("bearing.damping", 5.046e4, "N.s/m", "c_b: damping of the elastomeric bearings"),
-)
-
-MASSES = ("equipment.mass", "structure.mass", "base.mass")
-
-#: Numerical-method parameters: name -> (default, description).
-EXACT, NEWMARK = 1, 2
-INTEGRATORS = {EXACT: "exact", NEWMARK: "newmark"}
-DEFAULTS = {name: default for name, default, _, _ in PHYSICAL_PARAMETERS}
-DEFAULTS.update(fixed_base=False, integrator=EXACT, newmark_gamma=0.5, newmark_beta=0.25,
-                substeps=1)
-
-#: Outputs in the order the stepper writes them: name, unit, description.
-OUTPUTS = (
-    ("equipment.displacement", "m", "x_e: equipment displacement relative to the ground"),
-    ("structure.displacement", "m", "x_s: superstructure displacement relative to the ground"),
-    ("base.displacement", "m", "x_b: base-mat displacement relative to the ground (0 if fixed base)"),
-    ("equipment.velocity", "m/s", "v_e: equipment velocity relative to the ground"),
-    ("structure.velocity", "m/s", "v_s: superstructure velocity relative to the ground"),
-    ("base.velocity", "m/s", "v_b: base-mat velocity relative to the ground (0 if fixed base)"),
-    ("equipment.acceleration", "m/s2",
-     "a_e = x_e'' + a_g: absolute equipment acceleration, -(M^-1 (C v + K x))_e"),
-    ("structure.acceleration", "m/s2",
-     "a_s = x_s'' + a_g: absolute superstructure acceleration"),
-    ("base.acceleration", "m/s2",
-     "a_b = x_b'' + a_g: absolute base acceleration (fixed base: the ground acceleration held "
-     "over the step just completed)"),
-    ("structure.base_shear", "N",
-     "V = k_s (x_s - x_b) + c_s (v_s - v_b) = -(m_s a_s + m_e a_e): force between "
-     "superstructure and base mat"),
-    ("bearing.force", "N",
-     "F_b = k_b x_b + c_b v_b: force of the bearings into the foundation (0 if fixed base)"),
-    ("equipment.peak_acceleration", "m/s2",
-     "max |a_e| over every communication point and internal substep so far"),
-    ("structure.peak_acceleration", "m/s2",
-     "max |a_s| over every communication point and internal substep so far"),
-    ("base.peak_acceleration", "m/s2",
-     "max |a_b| over every communication point and internal substep so far"),
-    ("base.peak_displacement", "m",
-     "max |x_b| over every communication point and internal substep so far"),
-)
-N_OUTPUTS = len(OUTPUTS)
+N_OUTPUTS = len(OUTPUT_NAMES)
 N_STATE = 6
-
-#: Calculated parameters: name, unit, description, parameters they depend on.
-_ALL_MASS_STIFF = ("equipment.mass", "equipment.stiffness", "structure.mass",
-                   "structure.stiffness", "base.mass", "bearing.stiffness")
-CALCULATED = (
-    ("natural_frequency[1]", "rad/s", "omega_1: lowest undamped natural frequency, "
-     "K phi = omega^2 M phi (eq. 22.12)", _ALL_MASS_STIFF + ("fixed_base",)),
-    ("natural_frequency[2]", "rad/s", "omega_2: second undamped natural frequency",
-     _ALL_MASS_STIFF + ("fixed_base",)),
-    ("natural_frequency[3]", "rad/s",
-     "omega_3: third undamped natural frequency (0 if fixed base: 2 degrees of freedom)",
-     _ALL_MASS_STIFF + ("fixed_base",)),
-    ("isolation_frequency_estimate", "rad/s",
-     "sqrt(k_b / (m_e + m_s + m_b)): rigid-superstructure estimate of omega_1 (eq. 22.13)",
-     ("equipment.mass", "structure.mass", "base.mass", "bearing.stiffness")),
-    ("equipment.frequency", "rad/s", "omega_e = sqrt(k_e / m_e)",
-     ("equipment.mass", "equipment.stiffness")),
-    ("structure.frequency", "rad/s", "omega_s = sqrt(k_s / m_s)",
-     ("structure.mass", "structure.stiffness")),
-    ("bearing.frequency", "rad/s", "omega_b = sqrt(k_b / m_b)",
-     ("base.mass", "bearing.stiffness")),
-    ("critical_frequency_ratio", "1",
-     "sqrt((k_b/k_s) / (2 (1 + (m_b + m_e)/m_s))): largest omega_e/omega_s that keeps "
-     "|1 - f_e^2| >= 1 at the isolated fundamental frequency (design guideline, eq. 22.26)",
-     ("equipment.mass", "structure.mass", "structure.stiffness", "base.mass",
-      "bearing.stiffness")),
-    ("equipment_frequency_ratio", "1", "omega_e / omega_s",
-     ("equipment.mass", "equipment.stiffness", "structure.mass", "structure.stiffness")),
-)
 
 
 class ParameterError(ValueError):
@@ -126,7 +44,7 @@ def _finite(x):
 
 def validate(p):
     """Raise ParameterError for the first parameter the model cannot run with."""
-    for name, _, _, _ in PHYSICAL_PARAMETERS:
+    for name in PHYSICAL:
         x = p[name]
         if not _finite(x):
             raise ParameterError(name, x, "a finite number")
@@ -212,7 +130,7 @@ def natural_frequencies(p):
 
 
 def calculated_parameters(p):
-    """Values of CALCULATED, in its order."""
+    """Values of the calculated parameters, in the interface table's order."""
     m_e, m_s, m_b = p["equipment.mass"], p["structure.mass"], p["base.mass"]
     k_e, k_s, k_b = p["equipment.stiffness"], p["structure.stiffness"], p["bearing.stiffness"]
     w_e, w_s, w_b = math.sqrt(k_e / m_e), math.sqrt(k_s / m_s), math.sqrt(k_b / m_b)
@@ -456,8 +374,9 @@ def make_stepper(phi, gamma, rows, direct, substeps):
 class Kernel:
     """A validated parameter set with its discretisations cached per communication step size.
 
-    Step sizes are compared with a relative tolerance (fmpy's steps jitter in the last bits:
-    (n+1)h - nh), so a jittered step reuses the map of its nominal size.
+    The current step size lives here only: ``h`` (NaN until ``select``), its tolerance ``h_tol``
+    and its ``step``. Step sizes are compared with a relative tolerance (fmpy's steps jitter in
+    the last bits: (n+1)h - nh), so a jittered step reuses the map of its nominal size.
     """
 
     RTOL_STEP = 1e-9
@@ -470,21 +389,38 @@ class Kernel:
         self.params = p
         self._rows, self._direct = output_rows(p)
         self._cache = []  # [(h, stepper)], most recent first
-        self.h = None
-        self.step = None
+        self.h, self.h_tol, self.step = math.nan, 0.0, None
 
     def stepper(self, h):
-        """Make h the current step size and return its stepper (cached)."""
+        """The stepper of step size h (cached), without making it current."""
+        return self._cached(h)[1]
+
+    def _cached(self, h):
+        """(nominal h, stepper) from the cache, or made and cached."""
         for i, (hc, st) in enumerate(self._cache):
             if abs(h - hc) <= self.RTOL_STEP * hc:
                 if i:
                     self._cache.insert(0, self._cache.pop(i))
-                break
-        else:
-            phi, gamma = substep_map(self.params, h)
-            st = make_stepper(phi, gamma, self._rows, self._direct, self.params["substeps"])
-            hc = h
-            self._cache.insert(0, (hc, st))
-            del self._cache[self.CACHE_SIZE:]
-        self.h, self.step = hc, st
-        return st
+                return hc, st
+        phi, gamma = substep_map(self.params, h)
+        st = make_stepper(phi, gamma, self._rows, self._direct, self.params["substeps"])
+        self._cache.insert(0, (h, st))
+        del self._cache[self.CACHE_SIZE:]
+        return h, st
+
+    def select(self, h):
+        """Make h the current step size. Returns None, or why h cannot be used (then the
+        current step size stays as it was)."""
+        if not (h > 0.0 and math.isfinite(h)):
+            return f"communication step size {h!r} must be positive and finite"
+        try:
+            hc, st = self._cached(h)
+            probe = [1.0] * N_OUTPUTS  # every coefficient of the map reaches it
+            st(probe, 0, 1.0)
+            why = None if all(x - x == 0.0 for x in probe) else "its discrete map is not finite"
+        except (ArithmeticError, ValueError) as err:  # e.g. h * A overflows
+            why = f"its discrete map cannot be computed ({type(err).__name__}: {err})"
+        if why is not None:
+            return f"communication step size {h!r} is unusable: {why}; the step is discarded"
+        self.h, self.h_tol, self.step = hc, self.RTOL_STEP * hc, st
+        return None

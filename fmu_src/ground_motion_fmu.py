@@ -1,0 +1,78 @@
+"""The GroundMotionSource FMU: the runtime bound to the sampler (thin).
+
+Output semantics, chosen so that the source drops in front of IsolatedStructureEquipment (which
+holds its input over each communication step): the output at a communication point t is
+``scale * record.at(t)`` (``sampler.Record.at``). The value at the start time is available in
+initialisation mode and after fmi2ExitInitializationMode; after fmi2DoStep(t, h) the output is
+the value at t + h. A master that sets the structure's input at t_n from this output at t_n and
+then steps both from t_n (Jacobi, as libcosim and fmpy's SSP master do) thus feeds the structure
+the record value at t_n, held over [t_n, t_n + h] -- exactly what ``isofmu run`` does.
+"""
+
+import math
+import os
+
+from . import runtime
+from .ground_motion_interface import RECORD_FILE, VARIABLES
+from .sampler import Record, RecordError
+from .variables import value_reference
+
+_OUTPUT, _SCALE, _PGA, _END = (value_reference(VARIABLES, n) for n in (
+    "ground_acceleration", "scale", "peak_ground_acceleration", "record_end_time"))
+_RECORDS = {}  # path -> Record or RecordError (a record is read once per process)
+
+
+def load_record(path):
+    if path not in _RECORDS:
+        try:
+            _RECORDS[path] = Record.from_json(path)
+        except RecordError as err:
+            _RECORDS[path] = err
+    return _RECORDS[path]
+
+
+class GroundMotionSource(runtime.Slave):
+    """Ground acceleration from the El Centro 1940 NS record shipped in the FMU, scaled."""
+
+    VARIABLES = VARIABLES
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._record = load_record(os.path.join(self.resources or "", RECORD_FILE))
+
+    def refresh(self):
+        """Calculated parameters, and the output at the start time until the first step."""
+        v, rec = self._v, self._record
+        scale = v[_SCALE]
+        if isinstance(rec, Record):
+            v[_PGA], v[_END] = abs(scale) * rec.pga, rec.t_end
+            if self._state & (runtime.INSTANTIATED | runtime.INITIALIZATION):
+                v[_OUTPUT] = scale * rec.at(self.start_time)
+        else:
+            v[_PGA] = v[_END] = math.nan
+
+    def initialize(self):
+        if isinstance(self._record, RecordError):
+            raise runtime.ModelError(f"the ground-motion record cannot be used: {self._record}")
+        scale = self._v[_SCALE]
+        if not math.isfinite(scale):
+            raise runtime.ModelError(f"parameter scale = {scale!r} is invalid: it must be finite")
+        if not math.isfinite(self.start_time):
+            raise runtime.ModelError(f"start time {self.start_time!r} is not finite")
+
+    def step(self, current_time, step_size):
+        t = current_time + step_size
+        if not step_size > 0.0 or t - t != 0.0:
+            return (f"communication step size {step_size!r} from {current_time!r} must be "
+                    "positive and finite")
+        self._v[_OUTPUT] = self._v[_SCALE] * self._record.at(t)
+        return True
+
+    def extra_state(self):
+        return {"start": self.start_time}
+
+    def restore(self, state, parameters_changed):
+        start = state.get("start")
+        if isinstance(start, bool) or not isinstance(start, (int, float)):
+            raise runtime.ModelError(f"start time {start!r} is not a number")
+        self.start_time = float(start)

@@ -1,0 +1,65 @@
+"""The IsolatedStructureEquipment FMU: the runtime bound to the kernel (thin: physics lives in
+``kernel``, the interface in ``structure_interface``, the FMI plumbing in ``runtime``)."""
+
+import math
+
+from . import kernel, runtime
+from .structure_interface import VARIABLES
+from .variables import value_reference
+
+_INPUT = value_reference(VARIABLES, "ground_acceleration")
+_OUTPUTS = value_reference(VARIABLES, kernel.OUTPUT_NAMES[0])  # contiguous, in kernel order
+_CALCULATED = value_reference(VARIABLES, "natural_frequency[1]")
+
+
+class _NoKernel:
+    """Stands in for the kernel before initialisation: no step size matches its NaN."""
+
+    h, h_tol = math.nan, 0.0
+
+
+class IsolatedStructureEquipment(runtime.Slave):
+    """Three lumped masses (equipment, superstructure, base mat) on elastomeric bearings, driven
+    by the ground acceleration (Vibration and Shock Handbook 2005, sec. 22.3, eq. 22.11)."""
+
+    VARIABLES = VARIABLES
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._kernel = _NoKernel  # the kernel.Kernel, built when initialisation ends
+
+    def refresh(self):
+        try:
+            values = kernel.calculated_parameters(self.parameters())
+        except (ValueError, ZeroDivisionError, TypeError, OverflowError):
+            values = [math.nan] * (len(VARIABLES) - _CALCULATED)  # invalid parameters, reported
+        self._v[_CALCULATED:] = values
+
+    def initialize(self):
+        try:
+            self._kernel = kernel.Kernel(self.parameters())
+        except kernel.ParameterError as err:
+            raise runtime.ModelError(str(err)) from None
+
+    def step(self, current_time, step_size):
+        v = self._v
+        u = v[_INPUT]
+        if u - u != 0.0:  # NaN or +-inf (inf - inf is NaN)
+            return f"input ground_acceleration = {u!r} is not finite; the step is discarded"
+        k = self._kernel
+        d = step_size - k.h
+        if not (d <= k.h_tol and -d <= k.h_tol):  # also NaN: no stepper yet, or NaN h
+            why = k.select(step_size)
+            if why is not None:
+                return why
+        k.step(v, _OUTPUTS, u)
+        return True
+
+    def restore(self, state, parameters_changed):
+        if self._state & (runtime.INSTANTIATED | runtime.INITIALIZATION):
+            self._kernel = _NoKernel
+        elif parameters_changed or self._kernel is _NoKernel:
+            try:
+                self._kernel = kernel.Kernel(self.parameters())
+            except kernel.ParameterError as err:
+                raise runtime.ModelError(str(err)) from None

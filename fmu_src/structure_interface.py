@@ -1,0 +1,140 @@
+"""Interface of the IsolatedStructureEquipment FMU: every variable once, in value-reference order.
+
+Vibration and Shock Handbook (2005), sec. 22.3: equipment on a superstructure on a base mat on
+elastomeric bearings, driven by the ground acceleration (eq. 22.11). The defaults are Table 22.2
+in SI units. The kernel takes its parameter defaults and output order from here; the build
+writes the model description and documentation from it; the host tools validate scenario keys
+against it. Standard library only (ships inside the FMU).
+"""
+
+from .variables import BOOLEAN, INTEGER, calculated, input_, output, parameter
+
+MODEL_NAME = "IsolatedStructureEquipment"
+DESCRIPTION = ("Base-isolated structure carrying equipment (Vibration and Shock Handbook 2005, "
+               "sec. 22.3, eq. 22.11): ground acceleration in, relative displacements and "
+               "absolute accelerations out")
+#: the Handbook's illustrative example: the El Centro record, 0 to 53.76 s at its 0.02 s
+DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": 53.76, "stepSize": 0.02}
+
+EXACT, NEWMARK = 1, 2
+INTEGRATORS = {EXACT: "exact", NEWMARK: "newmark"}
+FMI_INTEGER_MAX = 2**31 - 1
+
+_MASS = ("kg", "Mass")
+_STIFFNESS = ("N/m", "TranslationalSpringConstant")
+_DAMPING = ("N.s/m", "TranslationalDampingConstant")
+_LENGTH, _VELOCITY, _ACCELERATION = ("m", "Length"), ("m/s", "Velocity"), ("m/s2", "Acceleration")
+_FORCE, _FREQUENCY, _RATIO = ("N", "Force"), ("rad/s", "AngularFrequency"), ("1", None)
+
+#: masses and stiffnesses: what the natural frequencies depend on
+_MASS_STIFFNESS = ("equipment.mass", "equipment.stiffness", "structure.mass",
+                   "structure.stiffness", "base.mass", "bearing.stiffness")
+
+
+def _physical(name, start, units, description):
+    unit, quantity = units
+    return parameter(name, start, description, unit, quantity, min=0.0)
+
+
+VARIABLES = (
+    input_("ground_acceleration", *_ACCELERATION,
+           "a_g: ground acceleration (held over each communication step)"),
+    # -- Table 22.2 ----------------------------------------------------------------------------
+    _physical("equipment.mass", 3000.0, _MASS, "m_e: mass of the equipment (Table 22.2)"),
+    _physical("equipment.stiffness", 8.258e6, _STIFFNESS,
+              "k_e: stiffness of the equipment mounting"),
+    _physical("equipment.damping", 1.574e4, _DAMPING, "c_e: damping of the equipment mounting"),
+    _physical("structure.mass", 300000.0, _MASS, "m_s: mass of the superstructure"),
+    _physical("structure.stiffness", 3.3030e7, _STIFFNESS,
+              "k_s: lateral stiffness of the superstructure"),
+    _physical("structure.damping", 3.1479e5, _DAMPING, "c_s: damping of the superstructure"),
+    _physical("base.mass", 100000.0, _MASS, "m_b: mass of the base mat"),
+    _physical("bearing.stiffness", 2.546e6, _STIFFNESS,
+              "k_b: lateral stiffness of the elastomeric bearings"),
+    _physical("bearing.damping", 5.046e4, _DAMPING, "c_b: damping of the elastomeric bearings"),
+    # -- the model variant and the numerical method ---------------------------------------------
+    parameter("fixed_base", False, "true: fixed-base structure (eq. 22.14), base mat rigidly on "
+              "the ground; false: base-isolated on the bearings (eq. 22.11)", type=BOOLEAN),
+    parameter("integrator", EXACT, "1: exact discrete map under the held input (matrix "
+              "exponential); 2: Newmark-beta (the Handbook's method)", type=INTEGER,
+              min=EXACT, max=NEWMARK),
+    parameter("newmark_gamma", 0.5, "gamma of the Newmark-beta method (1/2: no numerical "
+              "damping)", *_RATIO),
+    parameter("newmark_beta", 0.25, "beta of the Newmark-beta method (1/4: average "
+              "acceleration)", *_RATIO),
+    parameter("substeps", 1, "internal steps per communication step (peaks are tracked at "
+              "each)", type=INTEGER, min=1, max=FMI_INTEGER_MAX),
+    # -- outputs, in the order the kernel's stepper writes them ---------------------------------
+    output("equipment.displacement", *_LENGTH,
+           "x_e: equipment displacement relative to the ground"),
+    output("structure.displacement", *_LENGTH,
+           "x_s: superstructure displacement relative to the ground"),
+    output("base.displacement", *_LENGTH,
+           "x_b: base-mat displacement relative to the ground (0 if fixed base)"),
+    output("equipment.velocity", *_VELOCITY, "v_e: equipment velocity relative to the ground"),
+    output("structure.velocity", *_VELOCITY,
+           "v_s: superstructure velocity relative to the ground"),
+    output("base.velocity", *_VELOCITY,
+           "v_b: base-mat velocity relative to the ground (0 if fixed base)"),
+    output("equipment.acceleration", *_ACCELERATION,
+           "a_e = x_e'' + a_g: absolute equipment acceleration, -(M^-1 (C v + K x))_e"),
+    output("structure.acceleration", *_ACCELERATION,
+           "a_s = x_s'' + a_g: absolute superstructure acceleration"),
+    output("base.acceleration", *_ACCELERATION,
+           "a_b = x_b'' + a_g: absolute base acceleration (fixed base: the ground acceleration "
+           "held over the step just completed)"),
+    output("structure.base_shear", *_FORCE,
+           "V = k_s (x_s - x_b) + c_s (v_s - v_b) = -(m_s a_s + m_e a_e): force between "
+           "superstructure and base mat"),
+    output("bearing.force", *_FORCE,
+           "F_b = k_b x_b + c_b v_b: force of the bearings into the foundation (0 if fixed "
+           "base)"),
+    output("equipment.peak_acceleration", *_ACCELERATION,
+           "max |a_e| over every communication point and internal substep so far"),
+    output("structure.peak_acceleration", *_ACCELERATION,
+           "max |a_s| over every communication point and internal substep so far"),
+    output("base.peak_acceleration", *_ACCELERATION,
+           "max |a_b| over every communication point and internal substep so far"),
+    output("base.peak_displacement", *_LENGTH,
+           "max |x_b| over every communication point and internal substep so far"),
+    # -- calculated parameters, in the order kernel.calculated_parameters returns them ----------
+    calculated("natural_frequency[1]", *_FREQUENCY, "omega_1: lowest undamped natural "
+               "frequency, K phi = omega^2 M phi (eq. 22.12)", _MASS_STIFFNESS + ("fixed_base",),
+               min=0.0),
+    calculated("natural_frequency[2]", *_FREQUENCY, "omega_2: second undamped natural frequency",
+               _MASS_STIFFNESS + ("fixed_base",), min=0.0),
+    calculated("natural_frequency[3]", *_FREQUENCY, "omega_3: third undamped natural frequency "
+               "(0 if fixed base: 2 degrees of freedom)", _MASS_STIFFNESS + ("fixed_base",),
+               min=0.0),
+    calculated("isolation_frequency_estimate", *_FREQUENCY,
+               "sqrt(k_b / (m_e + m_s + m_b)): rigid-superstructure estimate of omega_1 "
+               "(eq. 22.13)", ("equipment.mass", "structure.mass", "base.mass",
+                               "bearing.stiffness"), min=0.0),
+    calculated("equipment.frequency", *_FREQUENCY, "omega_e = sqrt(k_e / m_e)",
+               ("equipment.mass", "equipment.stiffness"), min=0.0),
+    calculated("structure.frequency", *_FREQUENCY, "omega_s = sqrt(k_s / m_s)",
+               ("structure.mass", "structure.stiffness"), min=0.0),
+    calculated("bearing.frequency", *_FREQUENCY, "omega_b = sqrt(k_b / m_b)",
+               ("base.mass", "bearing.stiffness"), min=0.0),
+    calculated("critical_frequency_ratio", *_RATIO,
+               "sqrt((k_b/k_s) / (2 (1 + (m_b + m_e)/m_s))): largest omega_e/omega_s that keeps "
+               "|1 - f_e^2| >= 1 at the isolated fundamental frequency (design guideline, "
+               "eq. 22.26)", ("equipment.mass", "structure.mass", "structure.stiffness",
+                              "base.mass", "bearing.stiffness")),
+    calculated("equipment_frequency_ratio", *_RATIO, "omega_e / omega_s",
+               ("equipment.mass", "equipment.stiffness", "structure.mass",
+                "structure.stiffness")),
+)
+
+# -- views of the table (derived, not declared again) -------------------------------------------
+PARAMETERS = tuple(v for v in VARIABLES if v.causality == "parameter")
+OUTPUTS = tuple(v for v in VARIABLES if v.causality == "output")
+CALCULATED = tuple(v for v in VARIABLES if v.causality == "calculatedParameter")
+DEFAULTS = {v.name: v.start for v in PARAMETERS}
+#: Table 22.2's physical parameters (masses, stiffnesses, dampings), in table order
+PHYSICAL = tuple(v.name for v in PARAMETERS if v.unit in ("kg", "N/m", "N.s/m"))
+MASSES = tuple(v.name for v in PARAMETERS if v.unit == "kg")
+OUTPUT_NAMES = tuple(v.name for v in OUTPUTS)
+UNITS = {v.name: v.unit for v in VARIABLES if v.unit}
+#: output -> the output holding its running maximum of |value| ("base.peak_displacement")
+RUNNING_PEAKS = {n.replace(".peak_", "."): n for n in OUTPUT_NAMES if ".peak_" in n}
