@@ -1,10 +1,22 @@
-"""Command line: ``isofmu <command>`` (run, sweep, design, modal, system, export-crosscheck)."""
+"""Command line: ``isofmu <command>`` (run, sweep, design, modal, system, export-crosscheck).
+
+Every command maps its failures to one exit code in ``_carry_out``: 2 for bad input or an
+unwritable output folder, 3 when an FMU fails or cannot be built, 1 for a failed expectation
+(``--check``), 130 when interrupted.
+"""
 
 import argparse
 import sys
 from pathlib import Path
 
+from . import __version__
+
+DESCRIPTION = ("The base-isolated building of the Vibration and Shock Handbook (sec. 22.3) as "
+               "an FMI 2.0 co-simulation FMU: run scenarios and sweeps through it, check a "
+               "design, print its modal quantities, write it into an SSP system or the FMI "
+               "Cross-Check layout.")
 EXIT_BAD_INPUT = 2
+EXIT_FMU_FAILED = 3
 
 
 def _error(message):
@@ -12,58 +24,66 @@ def _error(message):
     return EXIT_BAD_INPUT
 
 
-def _fmu(args, model_name="IsolatedStructureEquipment"):
+def _carry_out(job, out, scheduler=None, writing="the results", bad_input=()):
+    """(result, None) of job(), or (None, exit code) after a one-line message: 2 for bad input
+    (also the exceptions ``bad_input``) or an unwritable ``out``, 3 when an FMU fails or its
+    build does."""
+    import subprocess
+    from .records import RecordError
+    from .runner import FmuError
+    from .scenario import ScenarioError
+    try:
+        return job(), None
+    except (ScenarioError, RecordError, *bad_input) as err:
+        return None, _error(err)
+    except FmuError as err:
+        print(f"isofmu: the FMU failed: {err}", file=sys.stderr)
+        return None, EXIT_FMU_FAILED
+    except subprocess.CalledProcessError:
+        print("isofmu: building an FMU failed (see the messages above)", file=sys.stderr)
+        return None, EXIT_FMU_FAILED
+    except OSError as err:
+        if scheduler and not isinstance(err, (FileNotFoundError, PermissionError,
+                                              NotADirectoryError, FileExistsError)):
+            return None, _error(f"--scheduler {scheduler}: {err}")  # e.g. nothing listens
+        return None, _error(f"{out}: cannot write {writing} ({err.strerror or err})")
+
+
+def _fmu(fmu_arg, model_name="IsolatedStructureEquipment"):
     """(path, None) of the FMU to run: --fmu, checked, or dist/'s, built if missing or stale;
     (None, exit code) after a one-line error."""
-    import subprocess
-    import zipfile
     from .build import DEFAULT_FMU, ensure_built
-    from .run import fmu_info
-    if not args.fmu:
-        try:
-            return ensure_built(DEFAULT_FMU), None
-        except subprocess.CalledProcessError:
-            print("isofmu: building the FMU failed (see the messages above)", file=sys.stderr)
-            return None, 3
-    fmu = Path(args.fmu)
+    from .fmufile import NotAnFmu, fmu_info
+    if not fmu_arg:
+        return _carry_out(lambda: ensure_built(DEFAULT_FMU), "dist/")
+    fmu = Path(fmu_arg)
     if not fmu.is_file():
         return None, _error(f"--fmu {fmu}: no such file")
     try:
         name = fmu_info(fmu)["model_name"]
-    except (zipfile.BadZipFile, KeyError, OSError, SyntaxError):  # ParseError is a SyntaxError
+    except NotAnFmu:
         return None, _error(f"--fmu {fmu}: not an FMU (no readable modelDescription.xml)")
     if name != model_name:
         return None, _error(f"--fmu {fmu}: is the FMU of {name!r}, not {model_name!r}")
     return fmu, None
 
 
-def _out_and_fmu(args, scenario):
+def _out_and_fmu(out_arg, fmu_arg, scenario):
     """(out, fmu, None), or (None, None, exit code) after a one-line error."""
-    out = Path(args.out) if args.out else Path("results") / scenario.name
+    out = Path(out_arg) if out_arg else Path("results") / scenario.name
     if out.exists() and not out.is_dir():
         return None, None, _error(f"--out {out}: exists and is not a folder")
-    fmu, code = _fmu(args)
+    fmu, code = _fmu(fmu_arg)
     return out, fmu, code
 
 
-def _carry_out(job, out, scheduler=None):
-    """(result, None) of job(), or (None, exit code) after a one-line message: 2 for bad input
-    or an unwritable --out, 3 when the FMU fails."""
+def _load_or_error(path):
     from .records import RecordError
-    from .runner import FmuError
-    from .scenario import ScenarioError
+    from .scenario import ScenarioError, load
     try:
-        return job(), None
+        return load(path), None
     except (ScenarioError, RecordError) as err:
         return None, _error(err)
-    except FmuError as err:
-        print(f"isofmu: the FMU failed: {err}", file=sys.stderr)
-        return None, 3
-    except OSError as err:
-        if scheduler and not isinstance(err, (FileNotFoundError, PermissionError,
-                                              NotADirectoryError, FileExistsError)):
-            return None, _error(f"--scheduler {scheduler}: {err}")  # e.g. nothing listens
-        return None, _error(f"--out {out}: cannot write the results ({err.strerror or err})")
 
 
 def _modal(args):
@@ -76,24 +96,18 @@ def _modal(args):
 
 
 def _run(args):
-    from .records import RecordError
     from .run import format_summary, run
-    from .scenario import DEFAULT_SCENARIO, ScenarioError, load
+    from .scenario import DEFAULT_SCENARIO
 
-    path = Path(args.scenario) if args.scenario else DEFAULT_SCENARIO
-    try:
-        scenario = load(path)
-    except (ScenarioError, RecordError) as err:
-        return _error(err)
+    scenario, code = _load_or_error(Path(args.scenario) if args.scenario else DEFAULT_SCENARIO)
+    if scenario is None:
+        return code
     if scenario.sweep is not None:  # a sweep scenario: run its sweep with the defaults
-        args.workers = args.scheduler = None
-        args.resume = False
-        args.scenario = str(path)
-        return _sweep(args)
-    out, fmu, code = _out_and_fmu(args, scenario)
+        return _run_sweep(scenario, args.out, args.fmu, quiet=args.quiet, check=args.check)
+    out, fmu, code = _out_and_fmu(args.out, args.fmu, scenario)
     if fmu is None:
         return code
-    summary, code = _carry_out(lambda: run(scenario, fmu, out, quiet=args.quiet), out)
+    summary, code = _carry_out(lambda: run(scenario, fmu, out, quiet=args.quiet), f"--out {out}")
     if summary is None:
         return code
     print(format_summary(summary))
@@ -105,18 +119,7 @@ def _run(args):
     return 0
 
 
-def _load_or_error(path):
-    from .records import RecordError
-    from .scenario import ScenarioError, load
-    try:
-        return load(path), None
-    except (ScenarioError, RecordError) as err:
-        return None, _error(err)
-
-
 def _sweep(args):
-    from .sweep import format_summary, run_sweep
-
     scenario, code = _load_or_error(Path(args.scenario))
     if scenario is None:
         return code
@@ -125,17 +128,27 @@ def _sweep(args):
                       "run)")
     if args.workers is not None and args.workers < 1:
         return _error(f"--workers {args.workers}: must be at least 1")
-    out, fmu, code = _out_and_fmu(args, scenario)
+    return _run_sweep(scenario, args.out, args.fmu, workers=args.workers,
+                      scheduler=args.scheduler, resume=args.resume, quiet=args.quiet,
+                      check=args.check)
+
+
+def _run_sweep(scenario, out_arg, fmu_arg, workers=None, scheduler=None, resume=False,
+               quiet=False, check=False):
+    """``isofmu sweep``, and ``isofmu run`` on a sweep scenario (with the defaults)."""
+    from .sweep import format_summary, run_sweep
+
+    out, fmu, code = _out_and_fmu(out_arg, fmu_arg, scenario)
     if fmu is None:
         return code
     summary, code = _carry_out(
-        lambda: run_sweep(scenario, fmu, out, workers=args.workers, scheduler=args.scheduler,
-                          resume=args.resume, quiet=args.quiet), out, args.scheduler)
+        lambda: run_sweep(scenario, fmu, out, workers=workers, scheduler=scheduler,
+                          resume=resume, quiet=quiet), f"--out {out}", scheduler)
     if summary is None:
         return code
     print(format_summary(summary))
     print(f"results in {out}/: sweep.csv, summary.json, sweep.png")
-    if args.check and not all(e["passed"] for e in summary["expectations"]):
+    if check and not all(e["passed"] for e in summary["expectations"]):
         print("isofmu: an expectation failed", file=sys.stderr)
         return 1
     return 0
@@ -151,7 +164,9 @@ def _parse_value(text):
 
 def _design(args):
     from . import kernel
-    from .scenario import ScenarioError, _Checker, model_layer, resolve_parameters
+    from .checker import Checker
+    from .design import DesignError, assess
+    from .scenario import ScenarioError, model_layer, resolve_parameters
 
     layers = []
     where_file = Path(args.scenario) if args.scenario else Path("command line")
@@ -160,7 +175,7 @@ def _design(args):
         if scenario is None:
             return code
         layers.append((f'[[case]] "{scenario.cases[0].name}"', scenario.cases[0].overrides))
-    chk = _Checker(where_file)
+    chk = Checker(where_file)
     given = {}
     for item in args.param or []:
         if "=" not in item:
@@ -170,43 +185,68 @@ def _design(args):
     try:
         layers.append(("--param", model_layer(chk, given, "--param")))
         p, _ = resolve_parameters(chk, layers)
+        a = assess(p)
     except ScenarioError as err:
         return _error(err)
-    if p["structure.stiffness"] == 0 or p["equipment.stiffness"] == 0:
-        which = "structure" if p["structure.stiffness"] == 0 else "equipment"
-        return _error(f"--param {which}.stiffness = 0: w_{which[0]} = 0, the frequency ratio "
-                      "and the guideline (eq. 22.26) are undefined")
-    calc = dict(zip([c[0] for c in kernel.CALCULATED], kernel.calculated_parameters(p)))
-    n = 2 if p["fixed_base"] else 3
+    except DesignError as err:
+        return _error(f"--param {err}")
     print("natural frequencies (eq. 22.12): " +
-          ", ".join(f"{calc[f'natural_frequency[{i}]']:.4f}" for i in range(1, n + 1)) +
-          f" rad/s ({'fixed base' if p['fixed_base'] else 'isolated'})")
-    print(f"w_e = {calc['equipment.frequency']:.4f}, w_s = {calc['structure.frequency']:.4f}, "
-          f"w_b = {calc['bearing.frequency']:.4f} rad/s")
-    ratio, crit = calc["equipment_frequency_ratio"], calc["critical_frequency_ratio"]
-    print(f"equipment frequency ratio w_e/w_s = {ratio:.4f}")
-    if p["fixed_base"]:
+          ", ".join(f"{w:.4f}" for w in a.natural_frequencies) +
+          f" rad/s ({'fixed base' if a.fixed_base else 'isolated'})")
+    print(f"w_e = {a.w_e:.4f}, w_s = {a.w_s:.4f}, w_b = {a.w_b:.4f} rad/s")
+    print(f"equipment frequency ratio w_e/w_s = {a.ratio:.4f}")
+    if a.fixed_base:
         print("fixed base: the guideline (eq. 22.26) concerns the isolated building's "
               "fundamental frequency and does not apply")
         return 0
-    print(f"isolation frequency estimate (eq. 22.13): {calc['isolation_frequency_estimate']:.4f}"
-          " rad/s")
-    w_s = calc["structure.frequency"]
-    tuning = calc["isolation_frequency_estimate"] / w_s  # the building on its bearings, eq. 22.13
-    print(f"critical ratio (eq. 22.26) = {crit:.4f}; tuning ratio w_1/w_s = {tuning:.4f} "
+    print(f"isolation frequency estimate (eq. 22.13): {a.isolation_frequency:.4f} rad/s")
+    print(f"critical ratio (eq. 22.26) = {a.critical:.4f}; tuning ratio w_1/w_s = {a.tuning:.4f} "
           f"(w_1 by eq. 22.13: the equipment resonates with the isolated building)")
-    k_max = p["equipment.mass"] * (crit * w_s) ** 2
-    if ratio <= crit:
-        print(f"SATISFIED: w_e/w_s = {ratio:.4f} <= {crit:.4f}, margin {crit / ratio - 1:.1%} "
-              f"(the equipment mounting may stiffen up to k_e = {k_max:.4g} N/m)")
+    if a.satisfied:
+        print(f"SATISFIED: w_e/w_s = {a.ratio:.4f} <= {a.critical:.4f}, margin {a.margin:.1%} "
+              f"(the equipment mounting may stiffen up to k_e = {a.k_e_max:.4g} N/m)")
     else:
-        print(f"NOT SATISFIED: w_e/w_s = {ratio:.4f} > {crit:.4f} ({ratio / crit:.3g} times the "
-              f"critical ratio); to isolate the equipment, k_e <= {k_max:.4g} N/m (now "
-              f"{p['equipment.stiffness']:.4g} N/m)")
-    if abs(ratio / tuning - 1) < 0.15:
-        print(f"WARNING: w_e/w_s is within 15 % of the tuning ratio {tuning:.4f}: the equipment "
-              "resonates with the isolated building (Fig. 22.14's peak)")
+        print(f"NOT SATISFIED: w_e/w_s = {a.ratio:.4f} > {a.critical:.4f} "
+              f"({a.ratio / a.critical:.3g} times the critical ratio); to isolate the "
+              f"equipment, k_e <= {a.k_e_max:.4g} N/m (now {a.k_e:.4g} N/m)")
+    if a.near_tuning:
+        print(f"WARNING: w_e/w_s is within 15 % of the tuning ratio {a.tuning:.4f}: the "
+              "equipment resonates with the isolated building (Fig. 22.14's peak)")
     return 0
+
+
+#: the structure's outputs whose peaks ``isofmu system --run`` prints
+SYSTEM_PRINTED_OUTPUTS = ("structure.acceleration", "equipment.acceleration",
+                          "base.displacement", "structure.base_shear")
+
+
+def _system(args):
+    """Write the SSP (building the FMUs if needed), optionally copy its SSD and run it."""
+    _, code = _carry_out(lambda: _write_and_run_system(args), f"--out {args.out}",
+                         writing="the system")
+    return code or 0
+
+
+def _write_and_run_system(args):
+    import zipfile
+    import numpy as np
+    from . import system
+    ssp = system.write_ssp(args.out)
+    print(f"wrote {ssp}")
+    if args.update_copy:
+        with zipfile.ZipFile(ssp) as z:
+            system.SCENARIO_COPY.write_bytes(z.read(system.SSD_NAME))
+        print(f"wrote {system.SCENARIO_COPY}")
+    if args.run == "libcosim":
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+        log_output_level(CosimLogLevel.WARNING)  # libcosim's default is debug
+    if args.run:
+        series = system.run_libcosim(ssp)[0] if args.run == "libcosim" else system.run_fmpy(ssp)
+        t = series["time"]
+        for name in SYSTEM_PRINTED_OUTPUTS:
+            y = series[f"{system.STRUCTURE}.{name}"]
+            i = int(np.argmax(np.abs(y)))
+            print(f"{args.run}: peak {name:24s} {abs(y[i]):12.5g} at {t[i]:6.2f} s")
 
 
 def _export_crosscheck(args):
@@ -214,15 +254,14 @@ def _export_crosscheck(args):
 
     if args.stop_time is not None and not (0 < args.stop_time < 1e6):
         return _error(f"--stop-time {args.stop_time}: must be a positive number of seconds")
-    fmu, code = _fmu(args)
+    fmu, code = _fmu(args.fmu)
     if fmu is None:
         return code
-    try:
-        result = export(args.dir, fmu=fmu, stop_time=args.stop_time)
-    except CrossCheckError as err:
-        return _error(err)
-    except OSError as err:
-        return _error(f"{args.dir}: cannot write the cross-check files ({err.strerror or err})")
+    result, code = _carry_out(lambda: export(args.dir, fmu=fmu, stop_time=args.stop_time),
+                              args.dir, writing="the cross-check files",
+                              bad_input=(CrossCheckError,))
+    if result is None:
+        return code
     print(f"wrote {result.model_dir}/: {', '.join(result.files)} (0 to {result.stop_time:g} s, "
           f"step {result.step:g} s); fmpy's cross-check validation found no problems")
     if args.verify:
@@ -239,7 +278,8 @@ def _export_crosscheck(args):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="isofmu", description=__doc__)
+    parser = argparse.ArgumentParser(prog="isofmu", description=DESCRIPTION)
+    parser.add_argument("--version", action="version", version=f"isofmu {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="run a scenario file (default: the El Centro scenario)")
     p.add_argument("scenario", nargs="?", help="scenario TOML file")
@@ -272,9 +312,14 @@ def main(argv=None):
     p.set_defaults(func=_modal)
     p = sub.add_parser("system", help="write the SSP system isolated_building.ssp (El Centro "
                        "source -> the FMU); --run runs it with libcosim or fmpy")
-    from .system import add_arguments, command  # standard library only at import
-    add_arguments(p)
-    p.set_defaults(func=command)
+    from . import system  # standard library only at import
+    p.add_argument("--out", default=str(system.ROOT / "dist"),
+                   help=f"folder for {system.SSP_NAME} (default dist/)")
+    p.add_argument("--run", choices=("libcosim", "fmpy"),
+                   help="also run it with this host and print the structure's peaks")
+    p.add_argument("--update-copy", action="store_true",
+                   help=f"also copy its {system.SSD_NAME} to scenarios/system/")
+    p.set_defaults(func=_system)
     p = sub.add_parser("export-crosscheck",
                        help="write the FMI Cross-Check files (fmus/2.0/cs/linux64/...) below DIR")
     p.add_argument("dir", metavar="DIR", help="root of a cross-check repository (or any folder)")

@@ -81,6 +81,14 @@ def equipment_tuned_to_structure(p):
                      k_b / (k_s * (1.0 - eps_b) + k_b)])
 
 
+def undamped_transmissibility(p, omega):
+    """|a/a_g| by output name (equipment, structure, base acceleration) at frequency w: eq. 22.20
+    for the isolated building, eq. 22.21 for a fixed base."""
+    f = rigid_bearing_accelerations if p["fixed_base"] else harmonic_accelerations
+    a = np.abs(f(p, omega))
+    return dict(zip(("equipment.acceleration", "structure.acceleration", "base.acceleration"), a))
+
+
 def critical_frequency_ratio(p):
     """Largest w_e/w_s with |1 - f_e^2| >= 1 at the isolated fundamental frequency (eq. 22.26)."""
     m_e, m_s, m_b, _, k_s, k_b = _unpack(p)

@@ -27,10 +27,11 @@ import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from xml.etree import ElementTree as ET
 
 from . import __version__, kernel
 from .build import DEFAULT_FMU, MODEL_NAME, ROOT, ensure_built
+from .fmufile import model_description
+from .output import write_csv, write_text
 
 FMI_VERSION = "2.0"
 FMI_TYPE = "cs"
@@ -73,11 +74,6 @@ def model_dir(dest, tool=TOOL, version=__version__, platform=PLATFORM, model=MOD
 # ----------------------------------------------------------------------------------------------
 # Reading the FMU and the record
 # ----------------------------------------------------------------------------------------------
-
-def _model_description(fmu):
-    with zipfile.ZipFile(fmu) as z:
-        return ET.fromstring(z.read("modelDescription.xml"))
-
 
 def fmu_parameters(root):
     """The start values of the kernel's parameters, as the FMU declares them."""
@@ -179,26 +175,21 @@ def reference_response(params, accel, h, outputs=REFERENCE_OUTPUTS):
 # Files
 # ----------------------------------------------------------------------------------------------
 
-def _literal(x):
-    """A C floating-point literal that reads back to the same double."""
-    if not math.isfinite(x):
-        raise CrossCheckError(f"non-finite value {x!r} cannot be written to a cross-check CSV")
-    return repr(float(x))
-
-
-def write_csv(path, time, columns):
-    """Cross-check CSV (rules, appendix B): quoted names in line 1, unquoted numbers after."""
-    names = ["time"] + list(columns)
-    with open(path, "w", encoding="ascii", newline="\n") as f:
-        f.write(",".join(f'"{n}"' for n in names) + "\n")
-        for i, t in enumerate(time):
-            f.write(",".join([_literal(t)] + [_literal(columns[n][i]) for n in columns]) + "\n")
+def write_table(path, time, columns):
+    """Cross-check CSV (rules, appendix B): quoted names in line 1, unquoted numbers after,
+    each a C floating-point literal that reads back to the same double."""
+    for row in zip(time, *columns.values()):
+        for x in row:
+            if not math.isfinite(x):
+                raise CrossCheckError(f"non-finite value {x!r} cannot be written to a "
+                                      "cross-check CSV")
+    write_csv(path, [time, *columns.values()], [f'"{n}"' for n in ["time", *columns]],
+              encoding="ascii", newline="\n")
 
 
 def write_opt(path, start, stop, step, rel_tol=REL_TOL):
-    with open(path, "w", encoding="ascii", newline="\n") as f:
-        f.write(f"StartTime, {start!r}\nStopTime, {stop!r}\nStepSize, {step!r}\n"
-                f"RelTol, {rel_tol!r}\n")
+    write_text(path, f"StartTime, {start!r}\nStopTime, {stop!r}\nStepSize, {step!r}\n"
+               f"RelTol, {rel_tol!r}\n", encoding="ascii", newline="\n")
 
 
 def _sha256(path):
@@ -213,47 +204,68 @@ def _value(x):
 
 def _readme(root, fmu_file, params, start, stop, step, record, record_samples, record_end,
             peaks, pga, tool, version, platform):
-    units = {n: u for n, u, _ in kernel.OUTPUTS}
-    md_units = {n: u for n, _, u, _ in kernel.PHYSICAL_PARAMETERS}
-    rows_out = "\n".join(f"| `{n}` | {units[n]} | {peaks[n][0]:.6g} at {peaks[n][1]:.2f} s |"
-                         for n in REFERENCE_OUTPUTS)
-    rows_par = "\n".join(f"| `{n}` | {_value(params[n])} | {md_units.get(n, '')} |"
-                         for n in params)
     n_steps = round((stop - start) / step)
-    record_span = f"{record_samples} samples, {record_end!r} s"
-    window_note = ""
-    if n_steps + 1 <= DEFAULT_SAMPLES and n_steps + 1 < record_samples:
-        window_note = (f" The window holds the strong motion and every peak of the response;"
-                       f" it keeps the experiment within {DEFAULT_SAMPLES} communication steps, "
-                       "beyond which FMPy's cross-check runner coarsens the step.")
-    elif n_steps + 1 > DEFAULT_SAMPLES:
-        window_note = (f" More than {DEFAULT_SAMPLES} steps: FMPy's cross-check runner (which"
-                       " passes no output interval) coarsens the communication step, so run"
-                       f" with an explicit step of {step!r} s.")
     try:
         record_name = record.relative_to(ROOT).as_posix()
     except ValueError:
         record_name = record.name
-    return f"""# {MODEL_NAME}
+    return README_TEMPLATE.format(
+        MODEL_NAME=MODEL_NAME, FMI_VERSION=FMI_VERSION, INPUT=INPUT, platform=platform,
+        tool=tool, version=version, generation_tool=root.get("generationTool"),
+        fmu_name=fmu_file.name, guid=root.get("guid"), model_version=root.get("version"),
+        sha256=_sha256(fmu_file), license=root.get("license") or "see the project",
+        copyright=root.get("copyright") or "", start=start, stop=stop, step=step,
+        n_steps=n_steps, samples=n_steps + 1, pga=pga, record_name=record_name,
+        record_span=f"{record_samples} samples, {record_end!r} s",
+        window_note=_window_note(n_steps, record_samples, step),
+        rows_par=_parameter_rows(params), rows_out=_output_rows(peaks))
+
+
+def _window_note(n_steps, record_samples, step):
+    """Why the experiment is shorter than the record, or why its length needs care."""
+    if n_steps + 1 <= DEFAULT_SAMPLES and n_steps + 1 < record_samples:
+        return (f" The window holds the strong motion and every peak of the response;"
+                f" it keeps the experiment within {DEFAULT_SAMPLES} communication steps, "
+                "beyond which FMPy's cross-check runner coarsens the step.")
+    if n_steps + 1 > DEFAULT_SAMPLES:
+        return (f" More than {DEFAULT_SAMPLES} steps: FMPy's cross-check runner (which"
+                " passes no output interval) coarsens the communication step, so run"
+                f" with an explicit step of {step!r} s.")
+    return ""
+
+
+def _parameter_rows(params):
+    md_units = {n: u for n, _, u, _ in kernel.PHYSICAL_PARAMETERS}
+    return "\n".join(f"| `{n}` | {_value(params[n])} | {md_units.get(n, '')} |" for n in params)
+
+
+def _output_rows(peaks):
+    units = {n: u for n, u, _ in kernel.OUTPUTS}
+    return "\n".join(f"| `{n}` | {units[n]} | {peaks[n][0]:.6g} at {peaks[n][1]:.2f} s |"
+                      for n in REFERENCE_OUTPUTS)
+
+
+#: README.md of an export (str.format fields, filled by ``_readme``)
+README_TEMPLATE = """# {MODEL_NAME}
 
 The base-isolated structure carrying sensitive equipment of the *Vibration and Shock Handbook*
 (2005), section 22.3, eq. 22.11: three lumped masses (equipment, superstructure, base mat) on
 elastomeric bearings, driven by the ground acceleration. FMI {FMI_VERSION} Co-Simulation,
-platform {platform}, exported by {tool} {version} (built with {root.get('generationTool')}).
+platform {platform}, exported by {tool} {version} (built with {generation_tool}).
 
 | item | value |
 |---|---|
-| FMU | `{fmu_file.name}`, GUID `{root.get('guid')}`, model version {root.get('version')} |
-| SHA-256 | `{_sha256(fmu_file)}` |
+| FMU | `{fmu_name}`, GUID `{guid}`, model version {model_version} |
+| SHA-256 | `{sha256}` |
 | input | `{INPUT}` (m/s2) |
 | experiment | {start!r} s to {stop!r} s, communication step {step!r} s ({n_steps} steps) |
-| license | {root.get('license') or 'see the project'} ({root.get('copyright') or ''}) |
+| license | {license} ({copyright}) |
 
 ## Files
 
 * `{MODEL_NAME}_in.csv`: the 1940 El Centro NS accelerogram (USGS / Caltech, public domain),
   `{record_name}` of the isofmu project ({record_span}), from {start!r} s to {stop!r} s
-  ({n_steps + 1} samples), unscaled (PGA {pga:.4g} m/s2), one sample every {step!r} s as column
+  ({samples} samples), unscaled (PGA {pga:.4g} m/s2), one sample every {step!r} s as column
   `{INPUT}`.{window_note}
 * `{MODEL_NAME}_ref.csv`: the reference result at every communication point, the start and
   stop time included.
@@ -333,34 +345,13 @@ def export(dest, fmu=None, tool=TOOL, version=__version__, platform=PLATFORM, re
     lie on the record's time grid; the communication step is the record's sample interval.
     """
     fmu = Path(fmu) if fmu is not None else ensure_built(DEFAULT_FMU)
-    if not fmu.is_file():
-        raise CrossCheckError(f"{fmu}: no such file")
-    if fmu.stat().st_size > MAX_FMU_BYTES:
-        raise CrossCheckError(f"{fmu}: larger than 10 MB")
     dest = Path(dest)
-    if dest.exists() and not dest.is_dir():
-        raise CrossCheckError(f"{dest}: exists and is not a folder")
-    root = _model_description(fmu)
-    _check_fmu(fmu, root)
-    from fmpy.validation import validate_fmu
-    fmu_problems = list(validate_fmu(str(fmu)))
-    if fmu_problems:
-        raise CrossCheckError(f"{fmu}: fmpy validate: " + "; ".join(map(str, fmu_problems)))
+    root = _checked_fmu(fmu, dest)
     params = fmu_parameters(root)
-
     full_time, accel, step = read_record(record)
-    time = full_time
-    start = time[0]
-    if stop_time is None:
-        n_steps = min(len(time), DEFAULT_SAMPLES) - 1
-    else:
-        n_steps = round((stop_time - start) / step)
-        off_grid = abs(start + n_steps * step - stop_time) > 1e-9 * step
-        if off_grid or not 1 <= n_steps <= len(time) - 1:
-            raise CrossCheckError(f"stop time {stop_time!r} s is not a point of the record's "
-                                  f"grid between {time[1]!r} and {time[-1]!r} s")
-    time, accel = time[:n_steps + 1], accel[:n_steps + 1]
-    stop = time[-1]
+    n_steps = _steps(full_time, step, stop_time)
+    time, accel = full_time[:n_steps + 1], accel[:n_steps + 1]
+    start, stop = time[0], time[-1]
     ref = reference_response(params, accel[:n_steps], step)
     peaks = {}
     for name, values in ref.items():
@@ -372,37 +363,71 @@ def export(dest, fmu=None, tool=TOOL, version=__version__, platform=PLATFORM, re
     stage = Path(tempfile.mkdtemp(prefix=f".{MODEL_NAME}.", dir=final.parent))
     try:
         shutil.copyfile(fmu, stage / f"{MODEL_NAME}.fmu")
-        write_csv(stage / f"{MODEL_NAME}_in.csv", time, {INPUT: accel})
-        write_csv(stage / f"{MODEL_NAME}_ref.csv", time, ref)
+        write_table(stage / f"{MODEL_NAME}_in.csv", time, {INPUT: accel})
+        write_table(stage / f"{MODEL_NAME}_ref.csv", time, ref)
         write_opt(stage / f"{MODEL_NAME}_ref.opt", start, stop, step)
         pga = max(abs(a) for a in accel)
-        (stage / "README.md").write_text(
-            _readme(root, stage / f"{MODEL_NAME}.fmu", params, start, stop, step,
-                    Path(record), len(full_time), full_time[-1], peaks, pga, tool, version,
-                    platform),
-            encoding="utf-8")
-        # fmpy's validator reads version, type and platform from the folder names: the
-        # staged folder is validated under its final name, the earlier export kept aside
-        # until it passes (and put back if it does not)
-        backup = None
-        if final.exists():
-            backup = final.with_name(f".{final.name}.previous")
-            shutil.rmtree(backup, ignore_errors=True)
-            os.replace(final, backup)
-        os.replace(stage, final)
-        problems = validate(final)
-        if problems:
-            shutil.rmtree(final)
-            if backup is not None:
-                os.replace(backup, final)
-            raise CrossCheckError(f"fmpy's cross-check validation of {final}: {len(problems)} "
-                                  "problem(s): " + "; ".join(problems))
-        if backup is not None:
-            shutil.rmtree(backup)
+        write_text(stage / "README.md",
+                   _readme(root, stage / f"{MODEL_NAME}.fmu", params, start, stop, step,
+                           Path(record), len(full_time), full_time[-1], peaks, pga, tool,
+                           version, platform))
+        _put_in_place_validated(stage, final)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
     return Export(final, sorted(p.name for p in final.iterdir()), stop, step, peaks)
+
+
+def _checked_fmu(fmu, dest):
+    """The model description of an FMU fit for export (and fmpy-valid), ``dest`` a folder."""
+    if not fmu.is_file():
+        raise CrossCheckError(f"{fmu}: no such file")
+    if fmu.stat().st_size > MAX_FMU_BYTES:
+        raise CrossCheckError(f"{fmu}: larger than 10 MB")
+    if dest.exists() and not dest.is_dir():
+        raise CrossCheckError(f"{dest}: exists and is not a folder")
+    root = model_description(fmu)
+    _check_fmu(fmu, root)
+    from fmpy.validation import validate_fmu
+    fmu_problems = list(validate_fmu(str(fmu)))
+    if fmu_problems:
+        raise CrossCheckError(f"{fmu}: fmpy validate: " + "; ".join(map(str, fmu_problems)))
+    return root
+
+
+def _steps(time, step, stop_time):
+    """Communication steps of the experiment: up to ``stop_time`` on the record's grid, or
+    ``DEFAULT_SAMPLES`` samples."""
+    start = time[0]
+    if stop_time is None:
+        return min(len(time), DEFAULT_SAMPLES) - 1
+    n_steps = round((stop_time - start) / step)
+    off_grid = abs(start + n_steps * step - stop_time) > 1e-9 * step
+    if off_grid or not 1 <= n_steps <= len(time) - 1:
+        raise CrossCheckError(f"stop time {stop_time!r} s is not a point of the record's "
+                              f"grid between {time[1]!r} and {time[-1]!r} s")
+    return n_steps
+
+
+def _put_in_place_validated(stage, final):
+    """Move the staged folder to ``final`` and validate it there: fmpy's validator reads
+    version, type and platform from the folder names. The earlier export is kept aside until
+    the new one passes (and put back if it does not)."""
+    backup = None
+    if final.exists():
+        backup = final.with_name(f".{final.name}.previous")
+        shutil.rmtree(backup, ignore_errors=True)
+        os.replace(final, backup)
+    os.replace(stage, final)
+    problems = validate(final)
+    if problems:
+        shutil.rmtree(final)
+        if backup is not None:
+            os.replace(backup, final)
+        raise CrossCheckError(f"fmpy's cross-check validation of {final}: {len(problems)} "
+                              "problem(s): " + "; ".join(problems))
+    if backup is not None:
+        shutil.rmtree(backup)
 
 
 def verify(model_path, rtol=1e-9):

@@ -1,13 +1,14 @@
-"""Host-side (numpy) views of the model: parameter sets, matrices, modal analysis and the damped
-frequency response. The matrices come from the FMU's own kernel (``fmu_src/isofmu_kernel.py``), so the
-tools and the FMU share one definition of eq. 22.11.
+"""Host-side (numpy) views of the model: parameter sets, matrices, modal analysis, design
+quantities and the damped frequency response. The matrices come from the FMU's own kernel
+(``fmu_src/isofmu_kernel.py``), so the tools and the FMU share one definition of eq. 22.11.
 """
 
 import numpy as np
 
 from isofmu import kernel
 
-PARAMETER_NAMES = tuple(kernel.DEFAULTS)
+#: output name -> its unit, in the FMU's output order
+OUTPUT_UNITS = {name: unit for name, unit, _ in kernel.OUTPUTS}
 
 
 def parameters(overrides=None, **kwargs):
@@ -44,17 +45,43 @@ def modal_table(p):
     return [(name, value, unit) for (name, unit, _, _), value in zip(kernel.CALCULATED, values)]
 
 
-def acceleration_transmissibility(p, omega):
-    """Complex a/a_g of the absolute accelerations (e, s[, b]) in damped steady state.
+def calculated(p):
+    """The FMU's calculated parameters by name (natural frequencies, eq. 22.13, 22.26, ...)."""
+    return dict(zip([c[0] for c in kernel.CALCULATED], kernel.calculated_parameters(p)))
 
-    For a_g = A e^{i w t}: (K - w^2 M + i w C) X = -M r A gives the relative motion, and the
-    absolute acceleration is -w^2 X + A. Returns an array of shape (len(omega), n_dof).
-    """
+
+def tuning_frequency_ratio(p):
+    """w_1/w_s: the equipment frequency ratio at which the equipment resonates with the
+    isolated building, w_1 being the building's frequency on its bearings (eq. 22.13), not the
+    equipment's own mode."""
+    calc = calculated(p)
+    return calc["isolation_frequency_estimate"] / calc["structure.frequency"]
+
+
+def output_response(p, omega):
+    """Complex steady-state amplitude of every (non-peak) output per unit ground acceleration
+    (the damped FRF): for a_g = e^{i w t}, (K - w^2 M + i w C) X = -M r (eq. 22.11) gives the
+    relative displacements X and velocities i w X; the accelerations and forces follow from
+    them by the FMU's own output rows."""
     m, k, c = matrices(p)
-    r = np.ones(len(m))
-    omega = np.atleast_1d(np.asarray(omega, dtype=float))
-    out = np.empty((len(omega), len(m)), dtype=complex)
-    for i, w in enumerate(omega):
-        x = np.linalg.solve(k - w * w * m + 1j * w * c, -m @ r)
-        out[i] = -w * w * x + 1.0
+    n = len(m)
+    x = np.linalg.solve(k - omega**2 * m + 1j * omega * c, -m @ np.ones(n))
+    z = np.zeros(6, dtype=complex)
+    z[:n], z[3:3 + n] = x, 1j * omega * x
+    rows, direct = kernel.output_rows(p)
+    out = {name: z[i] for i, (name, _, _) in enumerate(kernel.OUTPUTS[:6])}
+    for (name, _, _), row, d in zip(kernel.OUTPUTS[6:11], rows, direct):
+        out[name] = np.dot(row, z) + d
     return out
+
+
+ACCELERATIONS = ("equipment.acceleration", "structure.acceleration", "base.acceleration")
+
+
+def acceleration_transmissibility(p, omega):
+    """Complex a/a_g of the absolute accelerations (e, s[, b]) in damped steady state (from
+    ``output_response``). Returns an array of shape (len(omega), n_dof)."""
+    n = len(matrices(p)[0])
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    return np.array([[output_response(p, w)[a] for a in ACCELERATIONS[:n]] for w in omega],
+                    dtype=complex).reshape(len(omega), n)

@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 
 G = 9.80665  # m/s2 per g (standard gravity)
-UNITS = {"m/s2": 1.0, "g": G, "cm/s2": 0.01, "gal": 0.01}
+#: acceleration units of a record file -> factor to m/s2
+ACCELERATION_UNITS = {"m/s2": 1.0, "g": G, "cm/s2": 0.01, "gal": 0.01}
 CSV_HEADER = "time_s,accel_m_s2"
 _DT_RTOL = 1e-6  # a sample interval may differ from the first by this much (print rounding)
 
@@ -199,8 +200,9 @@ def read_at2(path):
 def read_column(path, dt, units):
     """One acceleration value a line (blank lines and '#' comments skipped), with ``dt`` (s)
     and ``units`` (m/s2, g, cm/s2 or gal) given by the caller."""
-    if units not in UNITS:
-        raise RecordError(path, 0, f"units {units!r} unknown; use one of {sorted(UNITS)}")
+    if units not in ACCELERATION_UNITS:
+        raise RecordError(path, 0, f"units {units!r} unknown; use one of "
+                          f"{sorted(ACCELERATION_UNITS)}")
     try:
         dt_ok = (isinstance(dt, (int, float)) and not isinstance(dt, bool) and dt > 0
                  and math.isfinite(dt))
@@ -218,7 +220,7 @@ def read_column(path, dt, units):
     if len(values) < 2:
         raise RecordError(path, 0, f"holds {len(values)} value(s); a record needs at least two")
     with np.errstate(over="ignore"):
-        accel = np.array(values) * UNITS[units]
+        accel = np.array(values) * ACCELERATION_UNITS[units]
     _check_finite(path, 0, accel, float(dt), units)
     return Record(np.arange(len(values)) * float(dt), accel, float(dt), str(path), units)
 
@@ -238,8 +240,6 @@ def read_record(path, fmt=None, dt=None, units=None):
 
 
 def write_csv(path, record):
-    """Write a record in the CSV layout (full precision)."""
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(CSV_HEADER + "\n")
-        for t, a in zip(record.time, record.accel):
-            f.write(f"{float(t)!r},{float(a)!r}\n")
+    """Write a record in the CSV layout (full precision), atomically."""
+    from .output import write_csv as write_columns
+    return write_columns(path, [record.time, record.accel], CSV_HEADER.split(","))

@@ -14,11 +14,13 @@ from pathlib import Path
 import numpy as np
 
 from . import kernel, motion
-from .records import UNITS, Record, RecordError, one_line, read_record
+from .checker import Checker, ScenarioError, flatten  # noqa: F401 (ScenarioError: the API)
+from .frequency_response import harmonic_steps
+from .model import OUTPUT_UNITS
+from .records import ACCELERATION_UNITS, Record, RecordError, read_record
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SCENARIO = ROOT / "scenarios" / "elcentro_isolated_vs_fixed.toml"
-OUTPUT_UNITS = {name: unit for name, unit, _ in kernel.OUTPUTS}
 PEAK_OUTPUTS = [name for name, _, _ in kernel.OUTPUTS if "peak_" in name]
 DEFAULT_OUTPUTS = ["equipment.acceleration", "structure.acceleration", "base.acceleration",
                    "base.displacement"]
@@ -43,13 +45,6 @@ MODEL_KEYS = set(kernel.DEFAULTS) | set(DERIVED)
 MAX_SAMPLES = 10_000_000
 #: FMI 2.0 Integer parameters are 32-bit.
 FMI_INTEGER_MAX = 2**31 - 1
-
-
-class ScenarioError(ValueError):
-    """A scenario that cannot be run; str() is one line: 'file: [table] key = value: why'."""
-
-    def __init__(self, message):
-        super().__init__(one_line(message))
 
 
 @dataclass
@@ -94,89 +89,6 @@ class Scenario:
     expectations: list = field(default_factory=list)
     frequency_response: FrequencyResponse = None
     sweep: dict = None        # the raw [sweep] table; isofmu.sweep validates it
-
-
-# ----------------------------------------------------------------------------------------------
-# Small checkers, each raising a one-line ScenarioError
-# ----------------------------------------------------------------------------------------------
-
-class _Checker:
-    def __init__(self, path):
-        self.path = path
-
-    def error(self, where, message):
-        return ScenarioError(f"{self.path}: {where}: {message}")
-
-    def keys(self, table, where, allowed, required=()):
-        for key in table:
-            if key not in allowed:
-                close = difflib.get_close_matches(key, sorted(allowed), n=1, cutoff=0.6)
-                hint = f' (did you mean "{close[0]}"?)' if close else \
-                    f" (allowed: {', '.join(sorted(allowed))})"
-                raise self.error(where, f'unknown key "{key}"{hint}')
-        for key in required:
-            if key not in table:
-                raise self.error(where, f'missing required key "{key}"')
-
-    def number(self, table, where, key, default=None, positive=False, minimum=None):
-        if key not in table:
-            if default is None:
-                raise self.error(where, f'missing required key "{key}"')
-            return default
-        value = table[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(f"{where} {key} = {value!r}", "expected a number")
-        try:
-            finite = math.isfinite(value)
-        except OverflowError:  # a TOML integer beyond the float range
-            finite = False
-        if not finite:
-            raise self.error(f"{where} {key} = {value!r}", "must be finite")
-        if positive and value <= 0:
-            raise self.error(f"{where} {key} = {value!r}", "must be positive")
-        if minimum is not None and value < minimum:
-            raise self.error(f"{where} {key} = {value!r}", f"must be >= {minimum}")
-        return float(value)
-
-    def integer(self, table, where, key, default, minimum=None, maximum=None):
-        value = table.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(f"{where} {key} = {value!r}", "expected an integer")
-        if minimum is not None and value < minimum:
-            raise self.error(f"{where} {key} = {value!r}", f"must be >= {minimum}")
-        if maximum is not None and value > maximum:
-            raise self.error(f"{where} {key} = {value!r}", f"must be <= {maximum}")
-        return value
-
-    def string(self, table, where, key, default=None, choices=None):
-        if key not in table and default is not None:
-            return default
-        if key not in table:
-            raise self.error(where, f'missing required key "{key}"')
-        value = table[key]
-        if not isinstance(value, str):
-            raise self.error(f"{where} {key} = {value!r}", "expected a string")
-        if choices is not None and value not in choices:
-            raise self.error(f"{where} {key} = {value!r}", f"must be one of {sorted(choices)}")
-        return value
-
-    def table(self, data, where, key, default=None):
-        value = data.get(key, {} if default is None else default)
-        if not isinstance(value, dict):
-            raise self.error(where, f'"{key}" must be a table')
-        return value
-
-
-def flatten(table, prefix=""):
-    """{'equipment': {'mass': 1}} and {'equipment.mass': 1} both give {'equipment.mass': 1}."""
-    flat = {}
-    for key, value in table.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            flat.update(flatten(value, name + "."))
-        else:
-            flat[name] = value
-    return flat
 
 
 # ----------------------------------------------------------------------------------------------
@@ -324,70 +236,18 @@ def _check_motion(chk, where, rec, when):
 
 
 def ground_motion(chk, table):
+    """(record, summary info, pad_zeros) of the [ground_motion] table: a record file or a
+    synthetic motion, then the optional time window and scaling."""
     where = "[ground_motion]"
     kind = chk.string(table, where, "type", "record" if "record" in table else None,
                       choices=set(MOTION_KEYS))
     chk.keys(table, where, MOTION_KEYS[kind] | COMMON_MOTION_KEYS)
     if kind == "record":
-        name = chk.string(table, where, "record")
-        path = find_file(chk.path, name)
-        units = table.get("units")
-        if units is not None:
-            chk.string(table, where, "units", choices=set(UNITS))
-        dt = chk.number(table, where, "dt", positive=True) if "dt" in table else None
-        fmt = chk.string(table, where, "format", "", choices={"", "csv", "at2", "column"})
-        actual = fmt or {".csv": "csv", ".at2": "at2"}.get(path.suffix.lower(), "column")
-        for key in ("units", "dt"):
-            if key in table and actual != "column":
-                raise chk.error(f"{where} {key} = {table[key]!r}",
-                                f"a {actual} record states its own {key}; only a single-column "
-                                "record takes it from the scenario")
-        try:
-            rec = read_record(path, fmt or None, dt=dt, units=units)
-        except RecordError as err:
-            raise chk.error(f"{where} record = {name!r}", str(err)) from None
+        rec = _record_motion(chk, table, where)
     else:
-        dt = chk.number(table, where, "dt", positive=True)
-        duration = chk.number(table, where, "duration", positive=True)
-        samples = duration / dt
-        if not samples <= MAX_SAMPLES:
-            raise chk.error(f"{where} duration = {duration!r}",
-                            f"needs {samples:.3g} samples of dt = {dt!r} s; at most "
-                            f"{MAX_SAMPLES:,} are supported")
-        if round(samples) < 1:
-            raise chk.error(f"{where} duration = {duration!r}", f"is shorter than dt = {dt!r}")
-        with np.errstate(all="ignore"):  # overflow is reported below, as one line
-            try:
-                rec = _synthetic(chk, table, where, kind, duration, dt)
-            except ScenarioError:
-                raise
-            except (ArithmeticError, ValueError) as err:  # overflow; inf - inf in math.fsum
-                raise chk.error(where, f"the {kind} motion cannot be generated with these "
-                                f"values ({type(err).__name__}: {err})") from None
+        rec = _synthetic_motion(chk, table, where, kind)
     _check_motion(chk, where, rec, "")
-    if "start" in table or "end" in table:
-        start = chk.number(table, where, "start", float(rec.time[0]), minimum=0.0)
-        end = chk.number(table, where, "end", float(rec.time[-1]))
-        if end <= start:
-            raise chk.error(f"{where} end = {end!r}", f"must be after start = {start!r}")
-        try:
-            rec = rec.window(start, end)
-        except RecordError as err:
-            raise chk.error(where, str(err)) from None
-    if "scale" in table and "scale_to_pga" in table:
-        raise chk.error(where, 'give "scale" or "scale_to_pga", not both')
-    if "scale_to_pga" in table:
-        target = chk.number(table, where, "scale_to_pga", positive=True)
-        if rec.pga == 0:
-            raise chk.error(f"{where} scale_to_pga = {target!r}", "the motion is all zeros")
-        with np.errstate(all="ignore"):
-            rec = rec.scaled(target / rec.pga)
-        _check_motion(chk, f"{where} scale_to_pga = {target!r}", rec, " after scaling")
-    elif "scale" in table:
-        scale = chk.number(table, where, "scale")
-        with np.errstate(all="ignore"):
-            rec = rec.scaled(scale)
-        _check_motion(chk, f"{where} scale = {scale!r}", rec, " after scaling")
+    rec = _scaled(chk, table, where, _windowed(chk, table, where, rec))
     pad = table.get("pad_zeros", False)
     if not isinstance(pad, bool):
         raise chk.error(f"{where} pad_zeros = {pad!r}", "expected true or false")
@@ -398,6 +258,80 @@ def ground_motion(chk, table):
     if kind == "harmonic":
         info["frequency_rad_s"] = float(table["frequency"])
     return rec, info, pad
+
+
+def _record_motion(chk, table, where):
+    name = chk.string(table, where, "record")
+    path = find_file(chk.path, name)
+    units = table.get("units")
+    if units is not None:
+        chk.string(table, where, "units", choices=set(ACCELERATION_UNITS))
+    dt = chk.number(table, where, "dt", positive=True) if "dt" in table else None
+    fmt = chk.string(table, where, "format", "", choices={"", "csv", "at2", "column"})
+    actual = fmt or {".csv": "csv", ".at2": "at2"}.get(path.suffix.lower(), "column")
+    for key in ("units", "dt"):
+        if key in table and actual != "column":
+            raise chk.error(f"{where} {key} = {table[key]!r}",
+                            f"a {actual} record states its own {key}; only a single-column "
+                            "record takes it from the scenario")
+    try:
+        return read_record(path, fmt or None, dt=dt, units=units)
+    except RecordError as err:
+        raise chk.error(f"{where} record = {name!r}", str(err)) from None
+
+
+def _synthetic_motion(chk, table, where, kind):
+    dt = chk.number(table, where, "dt", positive=True)
+    duration = chk.number(table, where, "duration", positive=True)
+    samples = duration / dt
+    if not samples <= MAX_SAMPLES:
+        raise chk.error(f"{where} duration = {duration!r}",
+                        f"needs {samples:.3g} samples of dt = {dt!r} s; at most "
+                        f"{MAX_SAMPLES:,} are supported")
+    if round(samples) < 1:
+        raise chk.error(f"{where} duration = {duration!r}", f"is shorter than dt = {dt!r}")
+    with np.errstate(all="ignore"):  # overflow is reported below, as one line
+        try:
+            return _synthetic(chk, table, where, kind, duration, dt)
+        except ScenarioError:
+            raise
+        except (ArithmeticError, ValueError) as err:  # overflow; inf - inf in math.fsum
+            raise chk.error(where, f"the {kind} motion cannot be generated with these "
+                            f"values ({type(err).__name__}: {err})") from None
+
+
+def _windowed(chk, table, where, rec):
+    """The record cut to [start, end] if either is given."""
+    if "start" not in table and "end" not in table:
+        return rec
+    start = chk.number(table, where, "start", float(rec.time[0]), minimum=0.0)
+    end = chk.number(table, where, "end", float(rec.time[-1]))
+    if end <= start:
+        raise chk.error(f"{where} end = {end!r}", f"must be after start = {start!r}")
+    try:
+        return rec.window(start, end)
+    except RecordError as err:
+        raise chk.error(where, str(err)) from None
+
+
+def _scaled(chk, table, where, rec):
+    """The record scaled by ``scale`` or to ``scale_to_pga`` (not both)."""
+    if "scale" in table and "scale_to_pga" in table:
+        raise chk.error(where, 'give "scale" or "scale_to_pga", not both')
+    if "scale_to_pga" in table:
+        target = chk.number(table, where, "scale_to_pga", positive=True)
+        if rec.pga == 0:
+            raise chk.error(f"{where} scale_to_pga = {target!r}", "the motion is all zeros")
+        factor, at = target / rec.pga, f"{where} scale_to_pga = {target!r}"
+    elif "scale" in table:
+        factor = chk.number(table, where, "scale")
+        at = f"{where} scale = {factor!r}"
+    else:
+        return rec
+    with np.errstate(all="ignore"):
+        rec = rec.scaled(factor)
+    _check_motion(chk, at, rec, " after scaling")
+    return rec
 
 
 def input_at(record, times, pad):
@@ -429,9 +363,32 @@ STATS = {"peak", "peak_time", "rms", "steady_amplitude", "transmissibility_max_e
 def load(path):
     """Parse and validate a scenario file."""
     path = Path(path)
-    chk = _Checker(path)
+    chk = Checker(path)
+    data = _read_toml(path)
+    chk.keys(data, "top level", TOP_KEYS)
+    name, description = _meta(chk, data, path)
+    model = model_layer(chk, chk.table(data, "top level", "model"), "[model]")
+    sim = chk.table(data, "top level", "simulation")
+    chk.keys(sim, "[simulation]", SIMULATION_KEYS)
+    sim_params = model_layer(chk, {k: sim[k] for k in ("integrator", "substeps") if k in sim},
+                             "[simulation]")
+    outputs = _outputs(chk, sim)
+    cases = _cases(chk, data, [("[simulation]", sim_params), ("[model]", model)])
+    if "frequency_response" in data:
+        scenario = _frequency_response_scenario(chk, data, path, name, description, cases,
+                                                outputs)
+    else:
+        scenario = _time_history_scenario(chk, data, sim, path, name, description, cases,
+                                          outputs)
+    if "sweep" in data:
+        scenario.sweep = chk.table(data, "top level", "sweep")
+    scenario.expectations = _expectations(chk, data, scenario)
+    return scenario
+
+
+def _read_toml(path):
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ScenarioError(f"{path}: no such scenario file") from None
     except (OSError, UnicodeDecodeError) as err:
@@ -440,29 +397,36 @@ def load(path):
         raise ScenarioError(f"{path}: invalid TOML: {err}") from None
     except RecursionError:
         raise ScenarioError(f"{path}: invalid TOML: arrays or tables nested too deeply") from None
-    chk.keys(data, "top level", TOP_KEYS)
 
+
+def _meta(chk, data, path):
+    """(name, description) of the [scenario] table; the name becomes the results folder."""
     meta = chk.table(data, "top level", "scenario")
     chk.keys(meta, "[scenario]", {"name", "description"})
     name = chk.string(meta, "[scenario]", "name", path.stem)
     if not name or any(c in name for c in '/\\:*?"<>|') or name.startswith("."):
         raise chk.error(f"[scenario] name = {name!r}", "must be usable as a folder name")
-    description = chk.string(meta, "[scenario]", "description", "")
+    return name, chk.string(meta, "[scenario]", "description", "")
 
-    model = model_layer(chk, chk.table(data, "top level", "model"), "[model]")
-    sim = chk.table(data, "top level", "simulation")
-    chk.keys(sim, "[simulation]", SIMULATION_KEYS)
-    sim_params = model_layer(chk, {k: sim[k] for k in ("integrator", "substeps") if k in sim},
-                             "[simulation]")
+
+def _did_you_mean(output):
+    close = difflib.get_close_matches(output, sorted(OUTPUT_UNITS), n=1)
+    return f' (did you mean "{close[0]}"?)' if close else ""
+
+
+def _outputs(chk, sim):
     outputs = sim.get("outputs", DEFAULT_OUTPUTS)
     if not (isinstance(outputs, list) and outputs and all(isinstance(o, str) for o in outputs)):
         raise chk.error(f"[simulation] outputs = {outputs!r}", "expected a list of output names")
     for o in outputs:
         if o not in OUTPUT_UNITS:
-            close = difflib.get_close_matches(o, sorted(OUTPUT_UNITS), n=1)
-            hint = f' (did you mean "{close[0]}"?)' if close else ""
-            raise chk.error("[simulation] outputs", f'unknown output "{o}"{hint}')
+            raise chk.error("[simulation] outputs", f'unknown output "{o}"{_did_you_mean(o)}')
+    return list(outputs)
 
+
+def _cases(chk, data, layers):
+    """The [[case]] tables (one default case if there are none), each resolved over the
+    [simulation] and [model] ``layers``."""
     raw_cases = data.get("case", [{"name": "default"}])
     if not isinstance(raw_cases, list) or not all(isinstance(c, dict) for c in raw_cases):
         raise chk.error("[[case]]", "cases must be written as [[case]] tables")
@@ -482,86 +446,90 @@ def load(path):
         raw.pop("name")
         raw.pop("description", None)
         layer = model_layer(chk, raw, where)
-        params, merged = resolve_parameters(chk, [("[simulation]", sim_params), ("[model]", model),
-                                                  (where, layer)])
+        params, merged = resolve_parameters(chk, layers + [(where, layer)])
         cases.append(Case(cname, params, merged))
+    return cases
 
-    fr = None
-    if "frequency_response" in data:
-        fr = frequency_response(chk, chk.table(data, "top level", "frequency_response"))
-        if "ground_motion" in data:
-            raise chk.error("[ground_motion]", "a [frequency_response] scenario makes its own "
-                            "harmonic motions; remove [ground_motion]")
-        peaks = [o for o in outputs if o in PEAK_OUTPUTS]
-        if peaks:
-            raise chk.error("[simulation] outputs", f"{peaks[0]} has no steady-state amplitude; "
-                            "a [frequency_response] takes the displacements, velocities, "
-                            "accelerations and forces")
-        scenario = Scenario(path, name, description, cases, list(outputs), step=0.0,
-                            stop_time=fr.settle + fr.measure, frequency_response=fr)
-    else:
-        if "ground_motion" not in data:
-            raise chk.error("top level", "missing [ground_motion] table")
-        rec, info, pad = ground_motion(chk, chk.table(data, "top level", "ground_motion"))
-        step = chk.number(sim, "[simulation]", "step", rec.dt, positive=True)
-        stop = chk.number(sim, "[simulation]", "stop_time", float(rec.time[-1]), positive=True)
-        if stop > rec.time[-1] + 1e-9 * rec.dt and not pad:
-            raise chk.error(f"[simulation] stop_time = {stop!r}",
-                            f"is past the end of the ground motion ({rec.time[-1]:g} s); set "
-                            "[ground_motion] pad_zeros = true to continue with zero input")
-        if not stop / step <= MAX_SAMPLES:
-            raise chk.error(f"[simulation] stop_time = {stop!r}",
-                            f"needs {stop / step:.3g} steps of {step!r} s; at most "
-                            f"{MAX_SAMPLES:,} are supported")
-        n = int(round(stop / step))
-        if n < 1:
-            raise chk.error(f"[simulation] stop_time = {stop!r}", f"is shorter than one step "
-                            f"({step!r} s)")
-        if not math.isclose(n * step, stop, rel_tol=1e-9, abs_tol=1e-12):
-            raise chk.error(f"[simulation] stop_time = {stop!r}",
-                            f"is not a whole number of steps of {step!r} s")
-        scenario = Scenario(path, name, description, cases, list(outputs), step, n * step,
-                            rec, info)
 
-    if "sweep" in data:
-        scenario.sweep = chk.table(data, "top level", "sweep")
+def _frequency_response_scenario(chk, data, path, name, description, cases, outputs):
+    fr = frequency_response(chk, chk.table(data, "top level", "frequency_response"))
+    if "ground_motion" in data:
+        raise chk.error("[ground_motion]", "a [frequency_response] scenario makes its own "
+                        "harmonic motions; remove [ground_motion]")
+    peaks = [o for o in outputs if o in PEAK_OUTPUTS]
+    if peaks:
+        raise chk.error("[simulation] outputs", f"{peaks[0]} has no steady-state amplitude; "
+                        "a [frequency_response] takes the displacements, velocities, "
+                        "accelerations and forces")
+    return Scenario(path, name, description, cases, outputs, step=0.0,
+                    stop_time=fr.settle + fr.measure, frequency_response=fr)
+
+
+def _time_history_scenario(chk, data, sim, path, name, description, cases, outputs):
+    if "ground_motion" not in data:
+        raise chk.error("top level", "missing [ground_motion] table")
+    rec, info, pad = ground_motion(chk, chk.table(data, "top level", "ground_motion"))
+    step = chk.number(sim, "[simulation]", "step", rec.dt, positive=True)
+    stop = chk.number(sim, "[simulation]", "stop_time", float(rec.time[-1]), positive=True)
+    if stop > rec.time[-1] + 1e-9 * rec.dt and not pad:
+        raise chk.error(f"[simulation] stop_time = {stop!r}",
+                        f"is past the end of the ground motion ({rec.time[-1]:g} s); set "
+                        "[ground_motion] pad_zeros = true to continue with zero input")
+    if not stop / step <= MAX_SAMPLES:
+        raise chk.error(f"[simulation] stop_time = {stop!r}",
+                        f"needs {stop / step:.3g} steps of {step!r} s; at most "
+                        f"{MAX_SAMPLES:,} are supported")
+    n = int(round(stop / step))
+    if n < 1:
+        raise chk.error(f"[simulation] stop_time = {stop!r}", f"is shorter than one step "
+                        f"({step!r} s)")
+    if not math.isclose(n * step, stop, rel_tol=1e-9, abs_tol=1e-12):
+        raise chk.error(f"[simulation] stop_time = {stop!r}",
+                        f"is not a whole number of steps of {step!r} s")
+    return Scenario(path, name, description, cases, outputs, step, n * step, rec, info)
+
+
+def _expectations(chk, data, scenario):
+    """The [[expect]] tables; a statistic the scenario's study cannot give is refused here,
+    not after the run, so a refused scenario runs and writes nothing."""
     raw_expect = data.get("expect", [])
     if isinstance(raw_expect, dict):
         raw_expect = [raw_expect]
     if not isinstance(raw_expect, list) or not all(isinstance(e, dict) for e in raw_expect):
         raise chk.error("[[expect]]", "expectations must be written as [[expect]] tables")
-    for i, e in enumerate(raw_expect, start=1):
-        where = f"[[expect]] #{i}"
-        chk.keys(e, where, EXPECT_KEYS, required=("output",))
-        case = chk.string(e, where, "case", cases[0].name)
-        if case not in seen:
-            raise chk.error(f"{where} case = {case!r}", f"no such case (cases: {sorted(seen)})")
-        output = chk.string(e, where, "output")
-        if output not in OUTPUT_UNITS:
-            close = difflib.get_close_matches(output, sorted(OUTPUT_UNITS), n=1)
-            hint = f' (did you mean "{close[0]}"?)' if close else ""
-            raise chk.error(f"{where} output = {output!r}", f"unknown output{hint}")
-        if output not in outputs:
-            raise chk.error(f"{where} output = {output!r}", "is not in [simulation] outputs")
-        stat = chk.string(e, where, "stat", "peak", choices=STATS)
-        # checked here, not after the run: a refused scenario runs and writes nothing
-        if fr is not None and stat != "transmissibility_max_error":
-            raise chk.error(f"{where} stat = {stat!r}", "a [frequency_response] scenario "
-                            "supports 'transmissibility_max_error' only")
-        if fr is None and stat == "transmissibility_max_error":
-            raise chk.error(f"{where} stat = {stat!r}", "needs a [frequency_response]")
-        if stat == "steady_amplitude" and "frequency_rad_s" not in scenario.motion_info:
-            raise chk.error(f"{where} stat = {stat!r}", "needs a harmonic [ground_motion]")
-        if ("min" not in e) and ("max" not in e):
-            raise chk.error(where, 'give "min", "max" or both')
-        low = chk.number(e, where, "min", -math.inf) if "min" in e else -math.inf
-        high = chk.number(e, where, "max", math.inf) if "max" in e else math.inf
-        if low > high:
-            raise chk.error(f"{where} min = {low!r}", f"is above max = {high!r}")
-        after = chk.number(e, where, "after", 0.0, minimum=0.0)
-        why = chk.string(e, where, "why", "")
-        scenario.expectations.append(Expectation(case, output, stat, low, high, after, why))
-    return scenario
+    return [_expectation(chk, f"[[expect]] #{i}", e, scenario)
+            for i, e in enumerate(raw_expect, start=1)]
+
+
+def _expectation(chk, where, e, scenario):
+    fr = scenario.frequency_response
+    names = [c.name for c in scenario.cases]
+    chk.keys(e, where, EXPECT_KEYS, required=("output",))
+    case = chk.string(e, where, "case", names[0])
+    if case not in names:
+        raise chk.error(f"{where} case = {case!r}", f"no such case (cases: {sorted(names)})")
+    output = chk.string(e, where, "output")
+    if output not in OUTPUT_UNITS:
+        raise chk.error(f"{where} output = {output!r}", f"unknown output{_did_you_mean(output)}")
+    if output not in scenario.outputs:
+        raise chk.error(f"{where} output = {output!r}", "is not in [simulation] outputs")
+    stat = chk.string(e, where, "stat", "peak", choices=STATS)
+    if fr is not None and stat != "transmissibility_max_error":
+        raise chk.error(f"{where} stat = {stat!r}", "a [frequency_response] scenario "
+                        "supports 'transmissibility_max_error' only")
+    if fr is None and stat == "transmissibility_max_error":
+        raise chk.error(f"{where} stat = {stat!r}", "needs a [frequency_response]")
+    if stat == "steady_amplitude" and "frequency_rad_s" not in scenario.motion_info:
+        raise chk.error(f"{where} stat = {stat!r}", "needs a harmonic [ground_motion]")
+    if ("min" not in e) and ("max" not in e):
+        raise chk.error(where, 'give "min", "max" or both')
+    low = chk.number(e, where, "min", -math.inf) if "min" in e else -math.inf
+    high = chk.number(e, where, "max", math.inf) if "max" in e else math.inf
+    if low > high:
+        raise chk.error(f"{where} min = {low!r}", f"is above max = {high!r}")
+    after = chk.number(e, where, "after", 0.0, minimum=0.0)
+    why = chk.string(e, where, "why", "")
+    return Expectation(case, output, stat, low, high, after, why)
 
 
 def frequency_response(chk, table):
@@ -592,9 +560,8 @@ def frequency_response(chk, table):
         chk.integer(table, where, "points_per_period", 50, minimum=8, maximum=MAX_SAMPLES),
         chk.number(table, where, "max_step", 0.02, positive=True))
     duration = fr.settle + fr.measure
-    for omega in values:  # the steps of each run, as isofmu.run makes them
-        h = min(fr.max_step, 2 * math.pi / float(omega) / fr.points_per_period)
-        steps = duration / h if h > 0 else math.inf
+    for omega in values:  # the steps of each run, as the study makes them
+        steps = harmonic_steps(fr, float(omega))
         if not steps <= MAX_SAMPLES:
             raise chk.error(f"{where} frequencies",
                             f"the run at {float(omega)!r} rad/s needs {steps:.3g} steps "

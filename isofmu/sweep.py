@@ -24,9 +24,13 @@ from pathlib import Path
 import numpy as np
 
 from . import kernel
-from .run import Progress, Staging, fmu_info, save_figure, strict_json, write_text
-from .scenario import (MODEL_KEYS, OUTPUT_UNITS, ScenarioError, _Checker, input_at,
-                       model_layer, resolve_parameters)
+from . import expect, model
+from .checker import Checker
+from .fmufile import fmu_info
+from .model import OUTPUT_UNITS
+from .output import Staging, save_figure, strict_json, write_text
+from .progress import Progress
+from .scenario import MODEL_KEYS, ScenarioError, input_at, model_layer, resolve_parameters
 
 PARTIAL = "sweep.partial.csv"
 
@@ -55,7 +59,7 @@ SWEEP_EXPECT_STATS = {"argmax", "max", "first_crossing"}
 
 def axes_of(scenario):
     """The [sweep] table: parameter name -> list, or {spacing = log/linear, from, to, count}."""
-    chk = _Checker(scenario.path)
+    chk = Checker(scenario.path)
     table = _flatten_axes(dict(scenario.sweep or {}))
     if not table:
         raise chk.error("[sweep]", "missing: a sweep needs at least one parameter")
@@ -138,7 +142,7 @@ def _sweep_expectations(chk, scenario, axes, raw):
 
 def points_of(scenario, axes):
     """Every (grid point, case), with its parameters resolved and validated up front."""
-    chk = _Checker(scenario.path)
+    chk = Checker(scenario.path)
     points = []
     grid = list(itertools.product(*[a.values for a in axes]))
     for case in scenario.cases:
@@ -290,11 +294,8 @@ def findings(scenario, axes, points, peaks):
         out[case.name] = entry
         if axes[0].name == "equipment.frequency_ratio":
             p = points[idx[0]].params
-            w_s = math.sqrt(p["structure.stiffness"] / p["structure.mass"])
-            calc = dict(zip([c[0] for c in kernel.CALCULATED], kernel.calculated_parameters(p)))
-            entry["critical_frequency_ratio"] = calc["critical_frequency_ratio"]
-            # the isolated building's frequency (eq. 22.13), not the equipment's own mode
-            entry["tuning_frequency_ratio"] = calc["isolation_frequency_estimate"] / w_s
+            entry["critical_frequency_ratio"] = model.calculated(p)["critical_frequency_ratio"]
+            entry["tuning_frequency_ratio"] = model.tuning_frequency_ratio(p)
             if {"equipment.acceleration", "structure.acceleration"} <= set(y):
                 entry["equipment_below_structure_up_to"] = first_crossing(
                     x, y["equipment.acceleration"], y["structure.acceleration"], axes[0].log)
@@ -396,35 +397,21 @@ def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
     n = int(round(scenario.stop_time / scenario.step))
     accel = input_at(scenario.motion, np.arange(n) * scenario.step,
                      scenario.motion_info["pad_zeros"])
+    workers = workers or os.cpu_count() or 1
+
+    def execute(on_result):
+        if scheduler or client is not None:
+            run_dask(todo, fmu, accel, scenario.step, outputs, scheduler, on_result, client)
+        else:
+            run_local(todo, fmu, accel, scenario.step, outputs, workers, on_result)
 
     if not resume or not partial.exists():
         write_text(partial, f"# sweep {fp}\n" + ",".join(_header(axes, outputs)) + "\n")
-    workers = workers or os.cpu_count() or 1
-    progress = Progress(len(points), quiet, scenario.name, unit="point")
-    progress(len(peaks))
     t0 = time.perf_counter()
-    with open(partial, "a", encoding="utf-8", newline="") as log:
-        writer = csv.writer(log, lineterminator="\n")
-
-        def on_result(index, values):
-            peaks[index] = values
-            writer.writerow(_row(points[index], values))
-            log.flush()
-            progress(1)
-        try:
-            if scheduler or client is not None:
-                run_dask(todo, fmu, accel, scenario.step, outputs, scheduler, on_result, client)
-            else:
-                run_local(todo, fmu, accel, scenario.step, outputs, workers, on_result)
-        finally:
-            progress.close()
+    _compute_logged(partial, points, peaks, execute,
+                    Progress(len(points), quiet, scenario.name, unit="point"))
     wall = time.perf_counter() - t0
 
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(_header(axes, outputs))
-    for p in points:
-        writer.writerow(_row(p, peaks[p.index]))
     found = findings(scenario, axes, points, peaks)
     summary = {
         "scenario": scenario.name, "file": str(scenario.path), "fmu": info,
@@ -437,15 +424,43 @@ def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
         "wall_time_s": wall, "steps_per_point": n, "step_s": scenario.step,
         "ground_motion": scenario.motion_info, "findings": found,
         "expectations": check(expectations, axes, points, peaks, outputs),
+        "files": ["sweep.csv", "sweep.png", "summary.json"],
     }
-    summary["files"] = ["sweep.csv", "sweep.png", "summary.json"]
+    _publish(scenario, out_dir, axes, points, peaks, found, summary)
+    partial.unlink()
+    return summary
+
+
+def _compute_logged(partial, points, peaks, execute, progress):
+    """Fill ``peaks`` by ``execute(on_result)``, appending every finished point to the partial
+    log at once (flushed), so an interruption keeps it for --resume."""
+    progress(len(peaks))
+    with open(partial, "a", encoding="utf-8", newline="") as log:
+        writer = csv.writer(log, lineterminator="\n")
+
+        def on_result(index, values):
+            peaks[index] = values
+            writer.writerow(_row(points[index], values))
+            log.flush()
+            progress(1)
+        try:
+            execute(on_result)
+        finally:
+            progress.close()
+
+
+def _publish(scenario, out_dir, axes, points, peaks, found, summary):
+    """sweep.csv (sorted by point), sweep.png and summary.json, staged and put in place."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(_header(axes, scenario.outputs))
+    for p in points:
+        writer.writerow(_row(p, peaks[p.index]))
     with Staging(out_dir) as staging:
         write_text(staging.path / "sweep.csv", buf.getvalue())
         plot(scenario, axes, points, peaks, found, staging.path)
         write_text(staging.path / "summary.json", strict_json(summary))
         staging.publish()
-    partial.unlink()
-    return summary
 
 
 def format_summary(s):
@@ -460,9 +475,4 @@ def format_summary(s):
                     "equipment_below_structure_up_to"):
             if key in entry and entry[key] is not None:
                 lines.append(f"  {case}: {key.replace('_', ' ')} = {entry[key]:.4f}")
-    for e in s["expectations"]:
-        mark = "ok  " if e["passed"] else "FAIL"
-        value = "none" if e["value"] is None else f"{e['value']:.5g}"
-        lines.append(f"[{mark}] {e['case']}: {e['stat']} of {e['output']} = {value} "
-                     f"(expected {e['min']:g} .. {e['max']:g})")
-    return "\n".join(lines)
+    return "\n".join(lines + expect.table_lines(s["expectations"]))

@@ -31,10 +31,12 @@ Hosts (both Jacobi: every component steps from t_n with the inputs set from outp
   connected output's initial value (harmless here: the record starts at rest).
 """
 
-import argparse
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
+
+from .fmufile import model_description
+from .output import atomic
 
 ROOT = Path(__file__).resolve().parents[1]
 SSP_NAME = "isolated_building.ssp"
@@ -78,8 +80,7 @@ def structure_parameters():
 
 def _interface(fmu):
     """(variables [(name, causality, type, unit)], unit definitions {name: exponents})."""
-    with zipfile.ZipFile(fmu) as z:
-        md = ET.fromstring(z.read("modelDescription.xml"))
+    md = model_description(fmu)
     units = {}
     for u in md.iter("Unit"):
         base = u.find("BaseUnit")
@@ -179,14 +180,14 @@ def write_ssp(directory, source_fmu=None, structure_fmu=None, scale=None):
     structure_fmu = Path(structure_fmu) if structure_fmu else build.ensure_built()
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    path = directory / SSP_NAME
-    part = path.with_name(f".{path.name}.part")
-    with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr(SSD_NAME, system_structure(source_fmu, structure_fmu, scale))
-        z.write(source_fmu, f"resources/{SOURCE_FMU}")
-        z.write(structure_fmu, f"resources/{STRUCTURE_FMU}")
-    part.replace(path)
-    return path
+    ssd = system_structure(source_fmu, structure_fmu, scale)
+
+    def write(tmp):
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr(SSD_NAME, ssd)
+            z.write(source_fmu, f"resources/{SOURCE_FMU}")
+            z.write(structure_fmu, f"resources/{STRUCTURE_FMU}")
+    return atomic(directory / SSP_NAME, write)
 
 
 def read_ssd(ssp):
@@ -309,68 +310,7 @@ def run_libcosim(ssp, values=()):
     return out, finals
 
 
-# ----------------------------------------------------------------------------------------------
-# Command line
-# ----------------------------------------------------------------------------------------------
-
-DESCRIPTION = ("write the SSP system isolated_building.ssp: GroundMotionSource (El Centro 1940 "
-               "NS, PGA 3.4155 m/s2) -> IsolatedStructureEquipment")
-
-PEAK_OUTPUTS = ("structure.acceleration", "equipment.acceleration", "base.displacement",
-                "structure.base_shear")
-
-
-def add_arguments(parser):
-    """The options of ``isofmu system`` (also ``python -m isofmu.system``)."""
-    parser.add_argument("--out", default=str(ROOT / "dist"),
-                        help=f"folder for {SSP_NAME} (default dist/)")
-    parser.add_argument("--run", choices=("libcosim", "fmpy"),
-                        help="also run it with this host and print the structure's peaks")
-    parser.add_argument("--update-copy", action="store_true",
-                        help=f"also copy its {SSD_NAME} to scenarios/system/")
-
-
-def command(args):
-    """Write the SSP (building the FMUs if needed), optionally copy its SSD and run it."""
-    import subprocess
+if __name__ == "__main__":  # ``python -m isofmu.system``: the same as ``isofmu system``
     import sys
-    try:
-        return _command(args)
-    except subprocess.CalledProcessError:
-        print("isofmu: building an FMU failed (see the messages above)", file=sys.stderr)
-        return 3
-    except OSError as err:
-        print(f"isofmu: error: --out {args.out}: cannot write the system ({err.strerror or err})",
-              file=sys.stderr)
-        return 2
-
-
-def _command(args):
-    import numpy as np
-    ssp = write_ssp(args.out)
-    print(f"wrote {ssp}")
-    if args.update_copy:
-        with zipfile.ZipFile(ssp) as z:
-            SCENARIO_COPY.write_bytes(z.read(SSD_NAME))
-        print(f"wrote {SCENARIO_COPY}")
-    if args.run == "libcosim":
-        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-        log_output_level(CosimLogLevel.WARNING)  # libcosim's default is debug
-    if args.run:
-        series = run_libcosim(ssp)[0] if args.run == "libcosim" else run_fmpy(ssp)
-        t = series["time"]
-        for name in PEAK_OUTPUTS:
-            y = series[f"{STRUCTURE}.{name}"]
-            i = int(np.argmax(np.abs(y)))
-            print(f"{args.run}: peak {name:24s} {abs(y[i]):12.5g} at {t[i]:6.2f} s")
-    return 0
-
-
-def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m isofmu.system", description=DESCRIPTION)
-    add_arguments(parser)
-    return command(parser.parse_args(argv))
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+    from .cli import main
+    sys.exit(main(["system", *sys.argv[1:]]))

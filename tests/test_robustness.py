@@ -36,7 +36,7 @@ from scipy.linalg import expm
 
 from conftest import ELCENTRO
 from isofmu import cli, kernel
-from isofmu.records import UNITS, RecordError, read_record
+from isofmu.records import ACCELERATION_UNITS, RecordError, read_record
 from isofmu.runner import FmuRunner
 from isofmu.scenario import ScenarioError, load
 
@@ -873,7 +873,7 @@ def broken_record(draw):
         text = " ".join(tokens).replace(" , ", ",")
     dt = draw(st.one_of(st.just(0.01), st.floats(allow_nan=True, allow_infinity=True),
                         st.integers(-10, 10**400), st.none(), st.booleans()))
-    units = draw(st.sampled_from(sorted(UNITS) + ["furlongs", "", None]))
+    units = draw(st.sampled_from(sorted(ACCELERATION_UNITS) + ["furlongs", "", None]))
     return kind, text, dt, units
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from isofmu import cli, run as run_module
+from isofmu import cli, output as output_module
 from isofmu.scenario import ScenarioError, load
 from reference import TABLE_22_2, mck, zoh_response
 
@@ -107,7 +107,7 @@ def test_plots_exist_are_nonempty_and_labelled(elcentro_run, fmu_path, tmp_path,
         assert p.stat().st_size > 10_000 and img.shape[0] > 300 and img.shape[1] > 800
         assert np.std(img[..., :3]) > 0.05  # not a blank canvas
     labels = []
-    real_save = run_module.save_figure
+    real_save = output_module.save_figure
 
     def spy(fig, path):
         ax = fig.axes[0]
@@ -115,7 +115,7 @@ def test_plots_exist_are_nonempty_and_labelled(elcentro_run, fmu_path, tmp_path,
                        len(ax.get_lines())))
         return real_save(fig, path)
 
-    monkeypatch.setattr(run_module, "save_figure", spy)
+    monkeypatch.setattr(output_module, "save_figure", spy)
     assert isofmu(ROOT / "scenarios" / "elcentro_isolated_vs_fixed.toml", "--quiet", "--out",
                   tmp_path, "--fmu", fmu_path) == 0
     for name, xlabel, ylabel, title, lines in labels:

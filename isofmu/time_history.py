@@ -1,0 +1,143 @@
+"""The time-history study of ``isofmu run``: every case driven through the FMU by the
+scenario's ground motion; one CSV per case, the peaks in summary.json, one plot per output with
+the cases overlaid, and the terminal table of peaks."""
+
+from pathlib import Path
+
+import numpy as np
+
+from . import expect, output
+from .model import OUTPUT_UNITS
+from .runner import RUNNING_PEAKS
+from .scenario import ScenarioError, input_at
+from .stats import fitted_amplitude, peak
+
+#: the FMU's running-peak outputs, recorded for every case
+PEAK_OUTPUTS = list(RUNNING_PEAKS.values())
+
+
+def steps(scenario):
+    return int(round(scenario.stop_time / scenario.step))
+
+
+def total_steps(scenario):
+    return len(scenario.cases) * steps(scenario)
+
+
+def check(scenario):
+    """Refuse, before anything runs, cases whose names give the same CSV file name."""
+    names = [output.file_name(c.name) for c in scenario.cases]
+    if len(set(names)) < len(names):
+        clash = next(n for n in names if names.count(n) > 1)
+        raise ScenarioError(f"{scenario.path}: [[case]] names map to the same file name "
+                            f"{clash}.csv; rename one of them")
+
+
+class Result:
+    """The communication times, the ground acceleration held over each step and
+    {case: {output: values}} of one run."""
+
+    def __init__(self, times, ground, series):
+        self.times, self.ground, self.series = times, ground, series
+
+
+def simulate(scenario, runner, progress):
+    n = steps(scenario)
+    times = np.round(np.arange(n + 1) * scenario.step, 12)  # 0.06, not 0.06000000000000001
+    u = input_at(scenario.motion, times[:-1], scenario.motion_info["pad_zeros"])
+    names = scenario.outputs + [o for o in PEAK_OUTPUTS if o not in scenario.outputs]
+    series = {}
+    for case in scenario.cases:
+        out = runner.run(u, scenario.step, names, params=case.params, progress=progress)
+        series[case.name] = {name: out[:, i] for i, name in enumerate(names)}
+    ground = np.append(u, u[-1])  # the value held over each step (last one repeated)
+    return Result(times, ground, series)
+
+
+def check_expectations(scenario, result):
+    def value_of(exp):
+        times = result.times
+        if exp.after > times[-1]:
+            raise ScenarioError(f"{scenario.path}: [[expect]] after = {exp.after!r}: is past "
+                                f"the end of the run ({times[-1]:g} s)")
+        keep = times >= exp.after - 1e-12
+        t, y = times[keep], result.series[exp.case][exp.output][keep]
+        if exp.stat == "peak":
+            return peak(t, y)[0]
+        if exp.stat == "peak_time":
+            return peak(t, y)[1]
+        if exp.stat == "rms":
+            return float(np.sqrt(np.mean(y**2)))
+        return fitted_amplitude(t, y, scenario.motion_info["frequency_rad_s"])
+    return expect.check(scenario.expectations, value_of)
+
+
+def _label(name):
+    return f"{name} [{OUTPUT_UNITS[name]}]"
+
+
+def write(scenario, out_dir, result, summary):
+    """The case CSVs, and the time history's part of the summary; returns the files."""
+    summary["simulation"] = {"step_s": scenario.step, "stop_time_s": scenario.stop_time,
+                             "steps": steps(scenario),
+                             "input": "linear interpolation of the motion at each "
+                                      "communication point, held over the step"}
+    summary["ground_motion"] = dict(scenario.motion_info)
+    times, files = result.times, []
+    for case in scenario.cases:
+        s = result.series[case.name]
+        entry = summary["cases"][case.name]
+        entry["peaks"] = {o: dict(zip(("peak", "time_s"), peak(times, s[o])),
+                                  unit=OUTPUT_UNITS[o]) for o in scenario.outputs}
+        entry["fmu_running_peaks"] = {o: float(s[o][-1]) for o in PEAK_OUTPUTS}
+        columns = [times] + [s[o] for o in scenario.outputs]
+        names = ["time [s]"] + [_label(o) for o in scenario.outputs]
+        files.append(output.write_csv(out_dir / f"{output.file_name(case.name)}.csv", columns,
+                                      names))
+    return files
+
+
+def plot(scenario, out_dir, result):
+    """The ground motion, and each output with the cases overlaid (matplotlib, headless)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    times, files = result.times, []
+    fig, ax = plt.subplots(figsize=(9, 3.5))
+    ax.plot(times, result.ground, lw=0.7, color="k")
+    info = scenario.motion_info
+    ax.set_title(f"Ground motion: {Path(info['source']).name} (PGA {info['pga_m_s2']:.4g} m/s2, "
+                 f"scale {info['scale_factor']:.5g})", fontsize=9)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("ground acceleration [m/s2]")
+    ax.grid(True, alpha=0.3)
+    files.append(output.save_figure(fig, out_dir / "ground_motion.png"))
+    for o in scenario.outputs:
+        fig, ax = plt.subplots(figsize=(9, 3.5))
+        for i, case in enumerate(scenario.cases):
+            y = result.series[case.name][o]
+            pk, tp = peak(times, y)
+            ax.plot(times, y, lw=0.8, zorder=len(scenario.cases) - i,
+                    label=f"{case.name} (peak {pk:.3g} {OUTPUT_UNITS[o]} at {tp:.2f} s)")
+        ax.set_title(f"{scenario.name}: {o}", fontsize=10)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(_label(o))
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        files.append(output.save_figure(fig, out_dir / f"{output.file_name(o)}.png"))
+    return files
+
+
+def table_lines(summary):
+    """The ground motion and the peak of every output of every case."""
+    g = summary["ground_motion"]
+    lines = [f"ground motion: {g['source']}, scale {g['scale_factor']:.6g}, PGA "
+             f"{g['pga_m_s2']:.4f} m/s2, dt {g['dt_s']:g} s, {g['duration_s']:g} s; "
+             f"step {summary['simulation']['step_s']:g} s",
+             f"{'case':24s} {'output':26s} {'peak':>12s} {'unit':6s} {'at [s]':>8s}"]
+    for cname, c in summary["cases"].items():
+        for o, pk in c["peaks"].items():
+            lines.append(f"{cname:24s} {o:26s} {pk['peak']:12.5g} {pk['unit']:6s} "
+                         f"{pk['time_s']:8.2f}")
+    return lines
