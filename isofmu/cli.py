@@ -55,7 +55,7 @@ def _fmu(fmu_arg, model_name="IsolatedStructureEquipment"):
     from .build import DEFAULT_FMU, ensure_built
     from .fmufile import NotAnFmu, fmu_info
     if not fmu_arg:
-        return _carry_out(lambda: ensure_built(DEFAULT_FMU), "dist/")
+        return _carry_out(lambda: ensure_built(DEFAULT_FMU), "dist/", writing="the FMU")
     fmu = Path(fmu_arg)
     if not fmu.is_file():
         return None, _error(f"--fmu {fmu}: no such file")
@@ -229,13 +229,15 @@ def _system(args):
 
 def _write_and_run_system(args):
     import zipfile
-    import numpy as np
     from . import system
+    from .output import atomic
+    from .stats import peak
     ssp = system.write_ssp(args.out)
     print(f"wrote {ssp}")
     if args.update_copy:
         with zipfile.ZipFile(ssp) as z:
-            system.SCENARIO_COPY.write_bytes(z.read(system.SSD_NAME))
+            ssd = z.read(system.SSD_NAME)
+        atomic(system.SCENARIO_COPY, lambda tmp: tmp.write_bytes(ssd))
         print(f"wrote {system.SCENARIO_COPY}")
     if args.run == "libcosim":
         from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -244,9 +246,8 @@ def _write_and_run_system(args):
         series = system.run_libcosim(ssp)[0] if args.run == "libcosim" else system.run_fmpy(ssp)
         t = series["time"]
         for name in SYSTEM_PRINTED_OUTPUTS:
-            y = series[f"{system.STRUCTURE}.{name}"]
-            i = int(np.argmax(np.abs(y)))
-            print(f"{args.run}: peak {name:24s} {abs(y[i]):12.5g} at {t[i]:6.2f} s")
+            value, at = peak(t, series[f"{system.STRUCTURE}.{name}"])
+            print(f"{args.run}: peak {name:24s} {value:12.5g} at {at:6.2f} s")
 
 
 def _export_crosscheck(args):

@@ -32,6 +32,7 @@ from . import __version__, kernel
 from .build import DEFAULT_FMU, MODEL_NAME, ROOT, ensure_built
 from .fmufile import model_description
 from .output import write_csv, write_text
+from .stats import peak
 
 FMI_VERSION = "2.0"
 FMI_TYPE = "cs"
@@ -353,10 +354,7 @@ def export(dest, fmu=None, tool=TOOL, version=__version__, platform=PLATFORM, re
     time, accel = full_time[:n_steps + 1], accel[:n_steps + 1]
     start, stop = time[0], time[-1]
     ref = reference_response(params, accel[:n_steps], step)
-    peaks = {}
-    for name, values in ref.items():
-        i = max(range(len(values)), key=lambda k: abs(values[k]))
-        peaks[name] = (abs(values[i]), time[i])
+    peaks = {name: peak(time, values) for name, values in ref.items()}
 
     final = model_dir(dest, tool, version, platform)
     final.parent.mkdir(parents=True, exist_ok=True)

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import output
+
 G = 9.80665  # m/s2 per g (standard gravity)
 #: acceleration units of a record file -> factor to m/s2
 ACCELERATION_UNITS = {"m/s2": 1.0, "g": G, "cm/s2": 0.01, "gal": 0.01}
@@ -241,5 +243,4 @@ def read_record(path, fmt=None, dt=None, units=None):
 
 def write_csv(path, record):
     """Write a record in the CSV layout (full precision), atomically."""
-    from .output import write_csv as write_columns
-    return write_columns(path, [record.time, record.accel], CSV_HEADER.split(","))
+    return output.write_csv(path, [record.time, record.accel], CSV_HEADER.split(","))
