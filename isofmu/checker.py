@@ -84,13 +84,14 @@ class Checker:
         return value
 
 
-def flatten(table, prefix=""):
-    """{'equipment': {'mass': 1}} and {'equipment.mass': 1} both give {'equipment.mass': 1}."""
+def flatten(table, prefix="", keep=None):
+    """{'equipment': {'mass': 1}} and {'equipment.mass': 1} both give {'equipment.mass': 1}
+    (TOML dotted keys nest). A sub-table for which ``keep(name, table)`` is true stays a value."""
     flat = {}
     for key, value in table.items():
         name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            flat.update(flatten(value, name + "."))
+        if isinstance(value, dict) and not (keep is not None and keep(name, value)):
+            flat.update(flatten(value, name + ".", keep))
         else:
             flat[name] = value
     return flat

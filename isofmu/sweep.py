@@ -25,7 +25,7 @@ import numpy as np
 
 from . import kernel
 from . import expect, model
-from .checker import Checker
+from .checker import Checker, flatten
 from .fmufile import fmu_info
 from .model import OUTPUT_UNITS
 from .output import Staging, save_figure, strict_json, write_text
@@ -60,7 +60,7 @@ SWEEP_EXPECT_STATS = {"argmax", "max", "first_crossing"}
 def axes_of(scenario):
     """The [sweep] table: parameter name -> list, or {spacing = log/linear, from, to, count}."""
     chk = Checker(scenario.path)
-    table = _flatten_axes(dict(scenario.sweep or {}))
+    table = flatten(dict(scenario.sweep or {}), keep=_is_axis_spec)
     if not table:
         raise chk.error("[sweep]", "missing: a sweep needs at least one parameter")
     expect = table.pop("expect", [])
@@ -90,18 +90,11 @@ def axes_of(scenario):
     return axes, _sweep_expectations(chk, scenario, axes, expect)
 
 
-def _flatten_axes(table, prefix=""):
+def _is_axis_spec(name, table):
     """TOML dotted keys nest: equipment.frequency_ratio = {from = ...} arrives as
-    {"equipment": {"frequency_ratio": {...}}}. Flatten down to the axis specifications."""
-    flat = {}
-    for key, value in table.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict) and not ({"from", "to", "count", "spacing"} & set(value)) \
-                and name != "expect":
-            flat.update(_flatten_axes(value, name + "."))
-        else:
-            flat[name] = value
-    return flat
+    {"equipment": {"frequency_ratio": {...}}}; flattening stops at an axis specification (and
+    at the [[sweep.expect]] tables)."""
+    return bool({"from", "to", "count", "spacing"} & set(table)) or name == "expect"
 
 
 def _sweep_expectations(chk, scenario, axes, raw):
