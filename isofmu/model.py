@@ -9,6 +9,9 @@ from isofmu import kernel
 
 #: output name -> its unit, in the FMU's output order
 OUTPUT_UNITS = {name: unit for name, unit, _ in kernel.OUTPUTS}
+#: the outputs that are the FMU's running peaks (max |x| so far), in the FMU's output order;
+#: they have no steady-state amplitude
+PEAK_OUTPUTS = [name for name, _, _ in kernel.OUTPUTS if "peak_" in name]
 
 
 def parameters(overrides=None, **kwargs):

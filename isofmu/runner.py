@@ -15,12 +15,12 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2ValueReference)
 from fmpy.fmi1 import calloc, free
 
+from .model import PEAK_OUTPUTS
+
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
-#: outputs whose running maximum of |value| the FMU itself keeps
-RUNNING_PEAKS = {"equipment.acceleration": "equipment.peak_acceleration",
-                 "structure.acceleration": "structure.peak_acceleration",
-                 "base.acceleration": "base.peak_acceleration",
-                 "base.displacement": "base.peak_displacement"}
+#: outputs whose running maximum of |value| the FMU itself keeps -> that running peak
+#: ("base.peak_displacement" is the peak of "base.displacement")
+RUNNING_PEAKS = {name.replace("peak_", "", 1): name for name in PEAK_OUTPUTS}
 
 
 class FmuError(RuntimeError):

@@ -16,12 +16,11 @@ import numpy as np
 from . import kernel, motion
 from .checker import Checker, ScenarioError, flatten  # noqa: F401 (ScenarioError: the API)
 from .frequency_response import harmonic_steps
-from .model import OUTPUT_UNITS
+from .model import OUTPUT_UNITS, PEAK_OUTPUTS
 from .records import ACCELERATION_UNITS, Record, RecordError, read_record
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SCENARIO = ROOT / "scenarios" / "elcentro_isolated_vs_fixed.toml"
-PEAK_OUTPUTS = [name for name, _, _ in kernel.OUTPUTS if "peak_" in name]
 DEFAULT_OUTPUTS = ["equipment.acceleration", "structure.acceleration", "base.acceleration",
                    "base.displacement"]
 INTEGRATOR_NAMES = {"exact": kernel.EXACT, "newmark": kernel.NEWMARK}

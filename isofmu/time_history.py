@@ -7,14 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from . import expect, output
-from .model import OUTPUT_UNITS
-from .runner import RUNNING_PEAKS
+from .model import OUTPUT_UNITS, PEAK_OUTPUTS
 from .scenario import ScenarioError, input_at
 from .stats import fitted_amplitude, peak
-
-#: the FMU's running-peak outputs, recorded for every case
-PEAK_OUTPUTS = list(RUNNING_PEAKS.values())
-
 
 def steps(scenario):
     return int(round(scenario.stop_time / scenario.step))
@@ -45,6 +40,7 @@ def simulate(scenario, runner, progress):
     n = steps(scenario)
     times = np.round(np.arange(n + 1) * scenario.step, 12)  # 0.06, not 0.06000000000000001
     u = input_at(scenario.motion, times[:-1], scenario.motion_info["pad_zeros"])
+    # the FMU's running peaks are recorded for every case (summary.json: fmu_running_peaks)
     names = scenario.outputs + [o for o in PEAK_OUTPUTS if o not in scenario.outputs]
     series = {}
     for case in scenario.cases:
