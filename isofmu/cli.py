@@ -55,7 +55,10 @@ def _fmu(fmu_arg, model_name="IsolatedStructureEquipment"):
     from .build import DEFAULT_FMU, ensure_built
     from .fmufile import NotAnFmu, fmu_info
     if not fmu_arg:
-        return _carry_out(lambda: ensure_built(DEFAULT_FMU), "dist/", writing="the FMU")
+        def build():
+            return ensure_built(DEFAULT_FMU), None
+        built, code = _carry_out(build, "dist/", writing="the FMU")
+        return built or (None, code)
     fmu = Path(fmu_arg)
     if not fmu.is_file():
         return None, _error(f"--fmu {fmu}: no such file")
