@@ -7,18 +7,20 @@ import tempfile
 import time
 from pathlib import Path
 
+from . import paths
 from .build import ensure_built
-from .scenario import ROOT, load
+from .fmus import STRUCTURE
+from .scenario import load
 from .sweep import run_sweep
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default=str(ROOT / "scenarios" /
+    parser.add_argument("--scenario", default=str(paths.SCENARIOS /
                                                   "fig22_14_frequency_ratio.toml"))
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     args = parser.parse_args(argv)
-    fmu = ensure_built()
+    fmu = ensure_built(STRUCTURE)
     scenario = load(args.scenario)
     print(f"{scenario.name}: El Centro, {int(round(scenario.stop_time / scenario.step))} "
           f"steps per point")

@@ -49,14 +49,16 @@ def _carry_out(job, out, scheduler=None, writing="the results", bad_input=()):
         return None, _error(f"{out}: cannot write {writing} ({err.strerror or err})")
 
 
-def _fmu(fmu_arg, model_name="IsolatedStructureEquipment"):
-    """(path, None) of the FMU to run: --fmu, checked, or dist/'s, built if missing or stale;
-    (None, exit code) after a one-line error."""
-    from .build import DEFAULT_FMU, ensure_built
+def _fmu(fmu_arg):
+    """(path, None) of the structure FMU to run: --fmu, checked, or dist/'s, built if missing or
+    stale; (None, exit code) after a one-line error."""
+    from .build import ensure_built
     from .fmufile import NotAnFmu, fmu_info
+    from .fmus import STRUCTURE
+    model_name = STRUCTURE.model_name
     if not fmu_arg:
         def build():
-            return ensure_built(DEFAULT_FMU), None
+            return ensure_built(STRUCTURE), None
         built, code = _carry_out(build, "dist/", writing="the FMU")
         return built or (None, code)
     fmu = Path(fmu_arg)
@@ -166,7 +168,6 @@ def _parse_value(text):
 
 
 def _design(args):
-    from . import kernel
     from .checker import Checker
     from .design import DesignError, assess
     from .scenario import ScenarioError, model_layer, resolve_parameters
@@ -316,9 +317,9 @@ def main(argv=None):
     p.set_defaults(func=_modal)
     p = sub.add_parser("system", help="write the SSP system isolated_building.ssp (El Centro "
                        "source -> the FMU); --run runs it with libcosim or fmpy")
-    from . import system  # standard library only at import
-    p.add_argument("--out", default=str(system.ROOT / "dist"),
-                   help=f"folder for {system.SSP_NAME} (default dist/)")
+    from . import paths, system  # standard library only at import
+    p.add_argument("--out", default=str(paths.dist()),
+                   help=f"folder for {system.SSP_NAME} (default {paths.dist()})")
     p.add_argument("--run", choices=("libcosim", "fmpy"),
                    help="also run it with this host and print the structure's peaks")
     p.add_argument("--update-copy", action="store_true",

@@ -10,7 +10,7 @@ rules version 4.1, section 9.1: exported FMUs)::
 
 The reference result is not produced by running the FMU: it is the exact zero-order-hold
 recurrence z[n+1] = Phi z[n] + Gamma a_g[n] evaluated here, in a plain Python loop, with Phi and
-Gamma from ``isofmu.kernel`` (the matrix exponential of the augmented state matrix) and the
+Gamma from ``isofmu.fmu.kernel`` (the matrix exponential of the augmented state matrix) and the
 parameter values read from the FMU's model description. It shares the kernel's physics and
 discretisation with the FMU, but not the FMU binary, pythonfmu's wrapper, the FMI glue, the
 stepper or an FMI host; the tests check it against scipy's ``expm`` as well.
@@ -28,8 +28,11 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import __version__, kernel
-from .build import DEFAULT_FMU, MODEL_NAME, ROOT, ensure_built
+from . import __version__, paths
+from .build import ensure_built
+from .fmu import kernel
+from .fmu import structure_interface as interface
+from .fmus import STRUCTURE
 from .fmufile import model_description
 from .output import write_csv, write_text
 from .stats import peak
@@ -38,7 +41,8 @@ FMI_VERSION = "2.0"
 FMI_TYPE = "cs"
 PLATFORM = "linux64"           # the platform the FMU is exported and checked for here
 TOOL = "isofmu"
-RECORD = ROOT / "records" / "elcentro_1940_ns.csv"
+MODEL_NAME = STRUCTURE.model_name
+RECORD = paths.ELCENTRO
 INPUT = "ground_acceleration"
 #: Outputs in the reference result (the rules recommend at most 10 important variables).
 REFERENCE_OUTPUTS = ("equipment.acceleration", "structure.acceleration", "base.acceleration",
@@ -81,7 +85,7 @@ def fmu_parameters(root):
     params = {}
     for sv in root.find("ModelVariables"):
         name = sv.get("name")
-        if sv.get("causality") != "parameter" or name not in kernel.DEFAULTS:
+        if sv.get("causality") != "parameter" or name not in interface.DEFAULTS:
             continue
         typed = next(iter(sv))
         start = typed.get("start")
@@ -137,12 +141,12 @@ def reference_response(params, accel, h, outputs=REFERENCE_OUTPUTS):
 
     Returns {name: list of len(accel) + 1 values}; row 0 is the FMU's initial state (at rest).
     """
-    p = dict(kernel.DEFAULTS)
+    p = dict(interface.DEFAULTS)
     p.update(params)
     kernel.validate(p)
     phi, gamma = kernel.substep_map(p, h)
     rows, direct = kernel.output_rows(p)
-    index = {name: i for i, (name, _, _) in enumerate(kernel.OUTPUTS)}
+    index = {name: i for i, name in enumerate(interface.OUTPUT_NAMES)}
     picks = []
     for name in outputs:
         i = index.get(name)
@@ -207,7 +211,7 @@ def _readme(root, fmu_file, params, start, stop, step, record, record_samples, r
             peaks, pga, tool, version, platform):
     n_steps = round((stop - start) / step)
     try:
-        record_name = record.relative_to(ROOT).as_posix()
+        record_name = record.relative_to(paths.DATA).as_posix()
     except ValueError:
         record_name = record.name
     return README_TEMPLATE.format(
@@ -236,12 +240,12 @@ def _window_note(n_steps, record_samples, step):
 
 
 def _parameter_rows(params):
-    md_units = {n: u for n, _, u, _ in kernel.PHYSICAL_PARAMETERS}
-    return "\n".join(f"| `{n}` | {_value(params[n])} | {md_units.get(n, '')} |" for n in params)
+    units = interface.UNITS
+    return "\n".join(f"| `{n}` | {_value(params[n])} | {units.get(n, '')} |" for n in params)
 
 
 def _output_rows(peaks):
-    units = {n: u for n, u, _ in kernel.OUTPUTS}
+    units = interface.UNITS
     return "\n".join(f"| `{n}` | {units[n]} | {peaks[n][0]:.6g} at {peaks[n][1]:.2f} s |"
                       for n in REFERENCE_OUTPUTS)
 
@@ -292,7 +296,7 @@ integrator):
 Not produced by the FMU. `isofmu export-crosscheck` computes it in plain Python, independent
 of the FMU binary, pythonfmu's wrapper and any FMI host: the exact zero-order-hold map
 z[n+1] = Phi z[n] + Gamma a_g[n] (Phi, Gamma from the matrix exponential of the augmented
-state matrix, `isofmu.kernel`) iterated over the input samples, with the parameter values of
+state matrix, `isofmu.fmu.kernel`) iterated over the input samples, with the parameter values of
 the FMU's model description; the outputs are linear in the state (absolute accelerations
 -(M^-1 (C v + K x)), base shear k_s (x_s - x_b) + c_s (v_s - v_b)). The physics module is the
 same one the FMU embeds; the isofmu tests check this reference against an independent scipy
@@ -345,7 +349,7 @@ def export(dest, fmu=None, tool=TOOL, version=__version__, platform=PLATFORM, re
     ``stop_time`` (default: the first ``DEFAULT_SAMPLES`` samples, 19.98 s of El Centro) must
     lie on the record's time grid; the communication step is the record's sample interval.
     """
-    fmu = Path(fmu) if fmu is not None else ensure_built(DEFAULT_FMU)
+    fmu = Path(fmu) if fmu is not None else ensure_built(STRUCTURE)
     dest = Path(dest)
     root = _checked_fmu(fmu, dest)
     params = fmu_parameters(root)

@@ -1,23 +1,25 @@
 """Host-side (numpy) views of the model: parameter sets, matrices, modal analysis, design
 quantities and the damped frequency response. The matrices come from the FMU's own kernel
-(``fmu_src/isofmu_kernel.py``), so the tools and the FMU share one definition of eq. 22.11.
+(``isofmu.fmu.kernel``) and the names from its interface table, so the tools and the FMU share
+one definition of eq. 22.11.
 """
 
 import numpy as np
 
-from isofmu import kernel
+from .fmu import kernel
+from .fmu import structure_interface as interface
 
 #: output name -> its unit, in the FMU's output order
-OUTPUT_UNITS = {name: unit for name, unit, _ in kernel.OUTPUTS}
+OUTPUT_UNITS = {v.name: v.unit for v in interface.OUTPUTS}
 #: the outputs that are the FMU's running peaks (max |x| so far), in the FMU's output order;
 #: they have no steady-state amplitude
-PEAK_OUTPUTS = [name for name, _, _ in kernel.OUTPUTS if "peak_" in name]
+PEAK_OUTPUTS = list(interface.RUNNING_PEAKS.values())
 
 
 def parameters(overrides=None, **kwargs):
     """A complete parameter set: Table 22.2 defaults, then ``overrides``/keyword overrides
     (keywords use ``_`` for ``.``: ``equipment_mass=...``)."""
-    p = dict(kernel.DEFAULTS)
+    p = dict(interface.DEFAULTS)
     p.update(overrides or {})
     for key, value in kwargs.items():
         name = key if key in p else key.replace("_", ".", 1)
@@ -45,12 +47,12 @@ def natural_frequencies(p):
 def modal_table(p):
     """Rows (name, value, unit) of the modal and design quantities the FMU also reports."""
     values = kernel.calculated_parameters(p)
-    return [(name, value, unit) for (name, unit, _, _), value in zip(kernel.CALCULATED, values)]
+    return [(v.name, value, v.unit) for v, value in zip(interface.CALCULATED, values)]
 
 
 def calculated(p):
     """The FMU's calculated parameters by name (natural frequencies, eq. 22.13, 22.26, ...)."""
-    return dict(zip([c[0] for c in kernel.CALCULATED], kernel.calculated_parameters(p)))
+    return dict(zip([v.name for v in interface.CALCULATED], kernel.calculated_parameters(p)))
 
 
 def tuning_frequency_ratio(p):
@@ -72,8 +74,9 @@ def output_response(p, omega):
     z = np.zeros(6, dtype=complex)
     z[:n], z[3:3 + n] = x, 1j * omega * x
     rows, direct = kernel.output_rows(p)
-    out = {name: z[i] for i, (name, _, _) in enumerate(kernel.OUTPUTS[:6])}
-    for (name, _, _), row, d in zip(kernel.OUTPUTS[6:11], rows, direct):
+    names = interface.OUTPUT_NAMES
+    out = {name: z[i] for i, name in enumerate(names[:6])}
+    for name, row, d in zip(names[6:11], rows, direct):
         out[name] = np.dot(row, z) + d
     return out
 

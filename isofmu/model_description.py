@@ -19,7 +19,7 @@ UNIT_DEFINITIONS = {
 }
 
 
-def _text(var_type, value):
+def value_text(var_type, value):
     """A start/min/max value as FMI 2.0 writes it (reals round-trip exactly)."""
     if var_type == "Boolean":
         return "true" if value else "false"
@@ -59,13 +59,13 @@ def _scalar_variable(vr, var):
                     variability=var.variability)
     attrib = {}
     if var.has_start:
-        attrib["start"] = _text(var.type, var.start)
+        attrib["start"] = value_text(var.type, var.start)
     if var.type == "Real":
         attrib["declaredType"] = declared_type(var)
         attrib["unit"] = var.unit
     for key in ("min", "max"):
         if getattr(var, key) is not None:
-            attrib[key] = _text(var.type, getattr(var, key))
+            attrib[key] = value_text(var.type, getattr(var, key))
     ET.SubElement(sv, var.type, attrib)
     return sv
 

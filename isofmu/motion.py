@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from . import kernel
+from .fmu import kernel
 from .records import Record
 
 

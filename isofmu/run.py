@@ -9,7 +9,7 @@ share: the FMU instance and progress bar, the summary's common part, the staging
 
 from pathlib import Path
 
-from . import closed_form, kernel, model
+from .fmu.structure_interface import INTEGRATORS
 from . import expect, frequency_response, time_history
 from .fmufile import fmu_info
 from .model import OUTPUT_UNITS
@@ -56,7 +56,7 @@ def _summary(scenario, info):
             "file": str(scenario.path), "fmu": info, "outputs": scenario.outputs,
             "units": {o: OUTPUT_UNITS[o] for o in scenario.outputs},
             "cases": {case.name: {"parameters": case.params, "overrides": case.overrides,
-                                  "integrator": kernel.INTEGRATORS[case.params["integrator"]],
+                                  "integrator": INTEGRATORS[case.params["integrator"]],
                                   "substeps": case.params["substeps"]}
                       for case in scenario.cases}}
 

@@ -15,12 +15,9 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2ValueReference)
 from fmpy.fmi1 import calloc, free
 
-from .model import PEAK_OUTPUTS
+from .fmu.structure_interface import RUNNING_PEAKS
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
-#: outputs whose running maximum of |value| the FMU itself keeps -> that running peak
-#: ("base.peak_displacement" is the peak of "base.displacement")
-RUNNING_PEAKS = {name.replace("peak_", "", 1): name for name in PEAK_OUTPUTS}
 
 
 class FmuError(RuntimeError):

@@ -13,17 +13,21 @@ from pathlib import Path
 
 import numpy as np
 
-from . import kernel, motion
+from . import motion, paths
+from .fmu import kernel
+from .fmu import structure_interface as interface
+from .fmu.variables import BOOLEAN, INTEGER
 from .checker import Checker, ScenarioError, flatten  # noqa: F401 (ScenarioError: the API)
 from .frequency_response import harmonic_steps
 from .model import OUTPUT_UNITS, PEAK_OUTPUTS
 from .records import ACCELERATION_UNITS, Record, RecordError, read_record
 
-ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_SCENARIO = ROOT / "scenarios" / "elcentro_isolated_vs_fixed.toml"
+DEFAULT_SCENARIO = paths.SCENARIOS / "elcentro_isolated_vs_fixed.toml"
 DEFAULT_OUTPUTS = ["equipment.acceleration", "structure.acceleration", "base.acceleration",
                    "base.displacement"]
-INTEGRATOR_NAMES = {"exact": kernel.EXACT, "newmark": kernel.NEWMARK}
+INTEGRATOR_NAMES = {name: code for code, name in interface.INTEGRATORS.items()}
+#: the FMU's parameters: the keys a scenario may set directly
+PARAMETERS = {v.name: v for v in interface.PARAMETERS}
 
 #: derived model keys -> the FMU parameter they set
 DERIVED = {
@@ -36,14 +40,12 @@ DERIVED = {
 PAIRS = {"equipment.damping": ("equipment.stiffness", "equipment.mass"),
          "structure.damping": ("structure.stiffness", "structure.mass"),
          "bearing.damping": ("bearing.stiffness", "base.mass")}
-MODEL_KEYS = set(kernel.DEFAULTS) | set(DERIVED)
+MODEL_KEYS = set(PARAMETERS) | set(DERIVED)
 
 
 #: Most samples of a synthetic motion, and most communication steps of one run: a larger run
 #: would need more memory than a workstation has (the runner keeps every step's outputs).
 MAX_SAMPLES = 10_000_000
-#: FMI 2.0 Integer parameters are 32-bit.
-FMI_INTEGER_MAX = 2**31 - 1
 
 
 @dataclass
@@ -95,7 +97,10 @@ class Scenario:
 # ----------------------------------------------------------------------------------------------
 
 def _model_value(chk, where, key, value):
-    if key == "fixed_base":
+    """One model key's value, checked by the type and limits the interface table gives its FMU
+    parameter (derived keys are numbers, checked when resolved)."""
+    var = PARAMETERS.get(key)
+    if var is not None and var.type == BOOLEAN:
         if not isinstance(value, bool):
             raise chk.error(f"{where} {key} = {value!r}", "expected true or false")
         return value
@@ -106,11 +111,12 @@ def _model_value(chk, where, key, value):
                                 f"must be one of {sorted(INTEGRATOR_NAMES)} (or 1, 2)")
             return INTEGRATOR_NAMES[value]
         if isinstance(value, bool) or not isinstance(value, int) or \
-                value not in kernel.INTEGRATORS:
+                value not in interface.INTEGRATORS:
             raise chk.error(f"{where} {key} = {value!r}", 'must be "exact" (1) or "newmark" (2)')
         return value
-    if key == "substeps":
-        return chk.integer({key: value}, where, key, 1, minimum=1, maximum=FMI_INTEGER_MAX)
+    if var is not None and var.type == INTEGER:
+        return chk.integer({key: value}, where, key, var.start, minimum=var.min,
+                           maximum=var.max)
     return chk.number({key: value}, where, key)
 
 
@@ -136,7 +142,7 @@ def resolve_parameters(chk, layers):
                 elif key == direct:
                     merged.pop(derived, None)
             merged[key], origin[key] = value, where
-    p = dict(kernel.DEFAULTS)
+    p = dict(interface.DEFAULTS)
     p.update({k: v for k, v in merged.items() if k not in DERIVED})
     if "equipment.frequency_ratio" in merged:  # k_e = m_e (ratio * w_s)^2
         ratio = merged["equipment.frequency_ratio"]

@@ -23,7 +23,6 @@ from pathlib import Path
 
 import numpy as np
 
-from . import kernel
 from . import expect, model
 from .checker import Checker, flatten
 from .fmufile import fmu_info

@@ -35,18 +35,22 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from . import fmus, paths
+from .fmu import structure_interface as interface
 from .fmufile import model_description
+from .model_description import value_text
 from .output import atomic
 
-ROOT = Path(__file__).resolve().parents[1]
 SSP_NAME = "isolated_building.ssp"
 SSD_NAME = "SystemStructure.ssd"
-SCENARIO_COPY = ROOT / "scenarios" / "system" / SSD_NAME
+SCENARIO_COPY = paths.SCENARIOS / "system" / SSD_NAME
 SYSTEM_NAME = "isolated_building"
 SOURCE, STRUCTURE = "ground", "building"  # component (instance) names
-SOURCE_FMU, STRUCTURE_FMU = "GroundMotionSource.fmu", "IsolatedStructureEquipment.fmu"
+SOURCE_FMU, STRUCTURE_FMU = (f"{d.model_name}.fmu" for d in (fmus.SOURCE, fmus.STRUCTURE))
 HANDBOOK_PGA = 3.4155  # m/s2 (341.55 gal, sec. 22.3.4)
-START, STOP, STEP = 0.0, 53.76, 0.02
+#: the structure FMU's default experiment (the El Centro record at its sample interval)
+START, STOP, STEP = (interface.DEFAULT_EXPERIMENT[k] for k in ("startTime", "stopTime",
+                                                               "stepSize"))
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -64,14 +68,15 @@ def record_scale():
     """The source's scale that gives the Handbook's PGA: 3.4155 / (the record's PGA, 3.417) --
     computed as ``isofmu run`` computes it for ``scale_to_pga``."""
     from .records import read_csv
-    return HANDBOOK_PGA / read_csv(ROOT / "records" / "elcentro_1940_ns.csv").pga
+    return HANDBOOK_PGA / read_csv(paths.ELCENTRO).pga
 
 
 def structure_parameters():
     """The structure's parameter set: Table 22.2, isolated, exact integrator."""
-    from . import kernel
-    params = [(name, "Real", default) for name, default, _, _ in kernel.PHYSICAL_PARAMETERS]
-    return params + [("fixed_base", "Boolean", False), ("integrator", "Integer", kernel.EXACT)]
+    params = [(v.name, v.type, v.start) for v in interface.PARAMETERS
+              if v.name in interface.PHYSICAL]
+    return params + [("fixed_base", "Boolean", False),
+                     ("integrator", "Integer", interface.EXACT)]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -92,14 +97,6 @@ def _interface(fmu):
     return variables, units
 
 
-def _value_text(kind, value):
-    if kind == "Boolean":
-        return "true" if value else "false"
-    if kind == "Integer":
-        return str(int(value))
-    return repr(float(value))
-
-
 def _component(elements, name, source, connectors, parameter_set, description):
     comp = ET.SubElement(elements, _q("ssd:Component"), name=name,
                          type="application/x-fmu-sharedlibrary", source=source,
@@ -115,7 +112,7 @@ def _component(elements, name, source, connectors, parameter_set, description):
     plist = ET.SubElement(pset, _q("ssv:Parameters"))
     for pname, kind, value in params:
         p = ET.SubElement(plist, _q("ssv:Parameter"), name=pname)
-        ET.SubElement(p, _q(f"ssv:{kind}"), value=_value_text(kind, value))
+        ET.SubElement(p, _q(f"ssv:{kind}"), value=value_text(kind, value))
     return comp
 
 
@@ -175,9 +172,9 @@ def system_structure(source_fmu, structure_fmu, scale=None, start=START, stop=ST
 def write_ssp(directory, source_fmu=None, structure_fmu=None, scale=None):
     """Write ``<directory>/isolated_building.ssp``; builds the FMUs into dist/ (in a separate
     process) when they are not given and are missing or stale. Returns the path."""
-    from . import build, build_source
-    source_fmu = Path(source_fmu) if source_fmu else build_source.ensure_built()
-    structure_fmu = Path(structure_fmu) if structure_fmu else build.ensure_built()
+    from .build import ensure_built
+    source_fmu = Path(source_fmu) if source_fmu else ensure_built(fmus.SOURCE)
+    structure_fmu = Path(structure_fmu) if structure_fmu else ensure_built(fmus.STRUCTURE)
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     ssd = system_structure(source_fmu, structure_fmu, scale)
