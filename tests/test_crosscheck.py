@@ -14,7 +14,9 @@ from fmpy.util import read_csv, read_ref_opt_file
 from fmpy.util import validate_result as util_validate_result
 
 from isofmu import __version__, crosscheck
-from isofmu.build import MODEL_NAME
+from isofmu.fmus import STRUCTURE
+
+MODEL_NAME = STRUCTURE.model_name
 from reference import TABLE_22_2, mck, zoh_response
 
 # fmpy's result comparison imports scipy.ndimage.filters (deprecated namespace)

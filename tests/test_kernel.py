@@ -6,19 +6,20 @@ import numpy as np
 import pytest
 from scipy.linalg import eigh, expm
 
-from isofmu import kernel
+from isofmu.fmu import kernel
+from isofmu.fmu import structure_interface as interface
 from reference import TABLE_22_2, mck, newmark_response, state_space, zoh_response
 
 
 def params(**overrides):
-    p = dict(kernel.DEFAULTS)
+    p = dict(interface.DEFAULTS)
     p.update(overrides)
     return p
 
 
 def test_defaults_are_table_22_2():
     for name, value in TABLE_22_2.items():
-        assert kernel.DEFAULTS[name] == value
+        assert interface.DEFAULTS[name] == value
 
 
 @pytest.mark.parametrize("seed", range(5))

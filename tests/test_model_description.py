@@ -117,10 +117,11 @@ def test_fmu_code_runs_on_the_standard_library_alone(unzipped):
     its resources and run a step: the runtime needs nothing but a CPython."""
     import sys
     code = (
-        "import sys; sys.path.insert(0, sys.argv[1]);"
-        "import isofmu_slave as s;"
+        "import importlib, sys; sys.path.insert(0, sys.argv[1]);"
+        "s = importlib.import_module(open(sys.argv[1] + '/slavemodule.txt').read().strip());"
         "m = s.IsolatedStructureEquipment(instance_name='x', resources=sys.argv[1]);"
-        "m.exit_initialization_mode(); m.set_real([0], [1.0]); assert m.do_step(0.0, 0.02);"
+        "m.enter_initialization_mode(); m.exit_initialization_mode();"
+        "m.set_real([0], [1.0]); assert m.do_step(0.0, 0.02);"
         "bad = sorted(k for k in sys.modules if k.split('.')[0] in ('numpy', 'scipy'));"
         "assert not bad, bad;"
         "assert not any('site-packages' in (getattr(v, '__file__', '') or '') "

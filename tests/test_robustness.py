@@ -35,13 +35,15 @@ from hypothesis import strategies as st
 from scipy.linalg import expm
 
 from conftest import ELCENTRO
-from isofmu import cli, kernel
+from isofmu import cli
+from isofmu.fmu import kernel
+from isofmu.fmu import structure_interface as interface
 from isofmu.records import ACCELERATION_UNITS, RecordError, read_record
 from isofmu.runner import FmuRunner
 from isofmu.scenario import ScenarioError, load
 
 EPS = np.finfo(float).eps
-OUTS = [name for name, _, _ in kernel.OUTPUTS]
+OUTS = list(interface.OUTPUT_NAMES)
 RNG = np.random.default_rng(11)
 ACCEL = (RNG.normal(size=60) * 2.0).tolist()
 LONG_ACCEL = RNG.normal(size=160) * 2.0 + 0.5
@@ -71,10 +73,10 @@ FACTOR = 100.0  # masses and stiffnesses within this factor of Table 22.2 (log-u
 def physical_parameters(draw, damped=True):
     """A valid parameter set around Table 22.2: every mass and stiffness within a factor 100,
     damping ratios 0-30 % (or none), isolated or fixed base."""
-    p = dict(kernel.DEFAULTS)
+    p = dict(interface.DEFAULTS)
     for k, m, c in STIFF_MASS:
         for name in (k, m):
-            p[name] = kernel.DEFAULTS[name] * FACTOR ** draw(st.floats(-1.0, 1.0))
+            p[name] = interface.DEFAULTS[name] * FACTOR ** draw(st.floats(-1.0, 1.0))
     for k, m, c in STIFF_MASS:
         zeta = draw(st.floats(0.0, 0.3)) if damped else 0.0
         p[c] = 2.0 * zeta * math.sqrt(p[k] * p[m])
@@ -113,7 +115,7 @@ def kappa(p, h):
     m, k, _ = kernel.matrices(p)
     w2 = np.sort(np.linalg.eigvals(np.linalg.solve(np.diag(m), k)).real)
     spread = math.sqrt(w2[-1] / w2[0])
-    if p["integrator"] == kernel.EXACT:
+    if p["integrator"] == interface.EXACT:
         a, _ = state_space(p)
         return max(1.0, h * np.abs(a).sum(axis=1).max()) * spread
     return (1.0 + p["newmark_beta"] * h * h * w2[-1]) * spread
@@ -316,7 +318,8 @@ def test_do_step_outside_the_step_state_is_discarded(fmu_path, unzipped, referen
             steps(r, ACCEL[:3])
             r.fmu.terminate()
         assert r.do_step_status(0.0, h) == 2
-        state = "initialisation" if when != "terminated" else "terminated"
+        state = {"instantiated": "instantiated", "terminated": "terminated"}.get(
+            when, "initialisation")
         assert logged(r, f"called in the {state} state"), r.messages
     finally:
         r.fmu.freeInstance()

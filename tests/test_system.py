@@ -33,7 +33,7 @@ def source_fmu(tmp_path_factory):
     into the building interpreter): fmpy validate, and VDMCheck2 where java is installed."""
     dest = tmp_path_factory.mktemp("source") / "GroundMotionSource.fmu"
     run = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--only", "source",
-                          "--vdmcheck", "--source-dest", str(dest)],
+                          "--vdmcheck", "--dest", str(dest)],
                          cwd=ROOT, capture_output=True, text=True)
     assert run.returncode == 0, run.stdout + run.stderr
     return dest, run.stderr
@@ -91,10 +91,15 @@ def test_source_fmu_validates_and_its_description_is_complete(source_fmu):
     with zipfile.ZipFile(path) as z:
         names = z.namelist()
         md = ET.fromstring(z.read("modelDescription.xml"))
-        assert z.read("resources/records/elcentro_1940_ns.csv") == ELCENTRO.read_bytes()
+        shipped = json.loads(z.read("resources/record.json"))
+        entry = z.read("resources/slavemodule.txt").decode().strip()
         assert b"El Centro" in z.read("documentation/index.html")
-    assert "resources/isofmu_gms_slave.py" in names and "resources/isofmu_gms.py" in names
-    assert not any(n.startswith("resources/isofmu_fmi") or "kernel" in n for n in names)
+    data = np.loadtxt(ELCENTRO, delimiter=",", skiprows=1)  # the record, sample for sample
+    assert shipped["dt"] == 0.02 and shipped["accel"] == data[:, 1].tolist()
+    package = entry.removesuffix("_entry")
+    assert f"resources/{entry}.py" in names
+    assert f"resources/{package}/ground_motion_fmu.py" in names
+    assert not any("kernel" in n or "structure" in n for n in names)  # only the source's code
     svs = {sv.get("name"): sv for sv in md.find("ModelVariables")}
     got = {n: (sv.get("causality"), sv.get("variability"), sv.find("Real").get("unit"))
            for n, sv in svs.items()}
@@ -102,7 +107,7 @@ def test_source_fmu_validates_and_its_description_is_complete(source_fmu):
                    "scale": ("parameter", "fixed", "1"),
                    "peak_ground_acceleration": ("calculatedParameter", "fixed", "m/s2"),
                    "record_end_time": ("calculatedParameter", "fixed", "s")}
-    assert svs["scale"].find("Real").get("start") == "1"
+    assert float(svs["scale"].find("Real").get("start")) == 1.0
     ms = md.find("ModelStructure")
     assert [(u.get("index"), u.get("dependencies")) for u in ms.find("Outputs")] == [("1", "")]
     assert [(u.get("index"), u.get("dependencies")) for u in ms.find("InitialUnknowns")] == [
@@ -117,10 +122,11 @@ def test_source_code_runs_on_the_standard_library_alone(source_fmu, tmp_path):
     with zipfile.ZipFile(source_fmu[0]) as z:
         z.extractall(tmp_path)
     code = (
-        "import sys; sys.path.insert(0, sys.argv[1]);"
-        "import isofmu_gms_slave as s;"
+        "import importlib, sys; sys.path.insert(0, sys.argv[1]);"
+        "s = importlib.import_module(open(sys.argv[1] + '/slavemodule.txt').read().strip());"
         "m = s.GroundMotionSource(instance_name='x', resources=sys.argv[1]);"
-        "m.setup_experiment(0.0); m.exit_initialization_mode(); assert m.do_step(0.0, 0.02);"
+        "m.setup_experiment(0.0); m.enter_initialization_mode(); m.exit_initialization_mode();"
+        "assert m.do_step(0.0, 0.02);"
         "assert m.get_real([0, 2, 3]) == [-0.014, 3.417, 53.76], m.get_real([0, 2, 3]);"
         "bad = sorted(k for k in sys.modules if k.split('.')[0] in ('numpy', 'scipy', 'isofmu'));"
         "assert not bad, bad;"
@@ -185,7 +191,7 @@ def test_source_refusals_leave_the_process_usable(source_fmu, tmp_path):
                 ({}, {"scale": 2.0}, "fmi2SetReal",
                  "parameter scale is fixed after initialisation"),
                 ({}, {"ground_acceleration": 1.0}, "fmi2SetReal",
-                 "ground_acceleration is not a parameter and cannot be set")]
+                 "ground_acceleration is not an input or a parameter and cannot be set")]
     for i in range(90):  # the wrapper's double release would crash within a few cycles
         params, later, function, message = refusals[i % 3]
         r = FmuRunner(path, instance_name=f"refused{i}", unzip_dir=unzipped)
