@@ -1,15 +1,16 @@
-"""Shared fixtures: the FMU is built once per session in a separate process (pythonfmu imports
-the slave module into the building interpreter; simulations must not share it)."""
+"""Session fixtures: the FMUs are built once per session in a separate process (pythonfmu
+imports the slave module into the building interpreter; simulations must not share it), and
+the El Centro record is read once. Shared helpers are in helpers.py, the independent references
+in reference.py."""
 
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-ELCENTRO = ROOT / "records" / "elcentro_1940_ns.csv"
+from helpers import ELCENTRO, ROOT
+from reference import HANDBOOK_PGA
 
 
 @pytest.fixture(scope="session")
@@ -28,6 +29,26 @@ def unzipped(fmu_path, tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def source_fmu(tmp_path_factory):
+    """GroundMotionSource.fmu, built in a separate process as the structure's FMU: fmpy
+    validate, and VDMCheck2 where java is installed. (path, the build's stderr)"""
+    dest = tmp_path_factory.mktemp("source") / "GroundMotionSource.fmu"
+    run = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--only", "source",
+                          "--vdmcheck", "--dest", str(dest)],
+                         cwd=ROOT, capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout + run.stderr
+    return dest, run.stderr
+
+
+@pytest.fixture(scope="session")
 def elcentro():
+    """The shipped El Centro 1940 NS record as it is: (time, acceleration in m/s2)."""
     data = np.loadtxt(ELCENTRO, delimiter=",", skiprows=1)
     return data[:, 0], data[:, 1]
+
+
+@pytest.fixture(scope="session")
+def elcentro_scaled(elcentro):
+    """The record scaled to the Handbook's PGA of 3.4155 m/s2: (time, acceleration)."""
+    t, a = elcentro
+    return t, a * HANDBOOK_PGA / np.max(np.abs(a))

@@ -10,6 +10,8 @@ TABLE_22_2 = {
     "structure.mass": 3.0e5, "structure.stiffness": 3.3030e7, "structure.damping": 3.1479e5,
     "base.mass": 1.0e5, "bearing.stiffness": 2.546e6, "bearing.damping": 5.046e4,
 }
+#: the peak ground acceleration the Handbook scales the El Centro record to (m/s2)
+HANDBOOK_PGA = 3.4155
 
 
 def mck(p=TABLE_22_2, fixed_base=False):
@@ -30,6 +32,14 @@ def state_space(M, K, C):
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
     B = np.concatenate([np.zeros(n), -np.ones(n)])
     return A, B
+
+
+def damped_transmissibility(omega, p=TABLE_22_2, fixed_base=False):
+    """|absolute acceleration / ground acceleration| of each mass in the damped harmonic steady
+    state at omega: (K - w^2 M + i w C) X = -M r, a = -w^2 X + 1."""
+    M, K, C = mck(p, fixed_base)
+    x = np.linalg.solve(K - omega**2 * M + 1j * omega * C, -M @ np.ones(len(M)))
+    return np.abs(-omega**2 * x + 1.0)
 
 
 def zoh_response(M, K, C, accel, h):

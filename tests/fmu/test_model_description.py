@@ -3,25 +3,25 @@
 import os
 import shutil
 import subprocess
+import sys
 import zipfile
-from xml.etree import ElementTree as ET
 
 import pytest
 from fmpy.validation import validate_fmu
 
-from conftest import ROOT
+from helpers import ROOT, model_description_xml, run_stdlib_only, scalar_variables
+from isofmu.fmu.structure_interface import OUTPUT_NAMES
+from isofmu.fmus import STRUCTURE
 
 
 @pytest.fixture(scope="module")
 def md(fmu_path):
-    with zipfile.ZipFile(fmu_path) as z:
-        return ET.fromstring(z.read("modelDescription.xml"))
+    return model_description_xml(fmu_path)
 
 
 def test_fmpy_validate_reports_no_problems(fmu_path):
     assert validate_fmu(str(fmu_path)) == []
     # and the command line, which exits with the number of problems
-    import sys
     run = subprocess.run([sys.executable, "-m", "fmpy", "validate", str(fmu_path)],
                          capture_output=True, text=True)
     assert run.returncode == 0, run.stdout + run.stderr
@@ -60,7 +60,7 @@ def test_every_real_has_a_defined_unit_and_every_variable_a_description(md):
 
 
 def test_interface_names_units_and_causalities(md):
-    svs = {sv.get("name"): sv for sv in md.find("ModelVariables")}
+    svs = scalar_variables(md)
     expect = {
         "ground_acceleration": ("input", "continuous", "m/s2"),
         "equipment.mass": ("parameter", "fixed", "kg"),
@@ -82,7 +82,8 @@ def test_interface_names_units_and_causalities(md):
     assert svs["fixed_base"].find("Boolean").get("start") == "false"
     assert svs["integrator"].find("Integer").get("start") == "1"
     assert svs["substeps"].find("Integer").get("start") == "1"
-    assert len([s for s in svs.values() if s.get("causality") == "output"]) == 15
+    outputs = [n for n, s in svs.items() if s.get("causality") == "output"]
+    assert len(outputs) == 15 and outputs == list(OUTPUT_NAMES)  # every output, in order
 
 
 def test_model_structure_is_complete_and_outputs_have_no_direct_feedthrough(md):
@@ -115,17 +116,7 @@ def test_documentation_inside_the_fmu(fmu_path, md):
 def test_fmu_code_runs_on_the_standard_library_alone(unzipped):
     """python -S (no site-packages: no numpy, no host pythonfmu) can import the FMU's code from
     its resources and run a step: the runtime needs nothing but a CPython."""
-    import sys
-    code = (
-        "import importlib, sys; sys.path.insert(0, sys.argv[1]);"
-        "s = importlib.import_module(open(sys.argv[1] + '/slavemodule.txt').read().strip());"
-        "m = s.IsolatedStructureEquipment(instance_name='x', resources=sys.argv[1]);"
-        "m.enter_initialization_mode(); m.exit_initialization_mode();"
-        "m.set_real([0], [1.0]); assert m.do_step(0.0, 0.02);"
-        "bad = sorted(k for k in sys.modules if k.split('.')[0] in ('numpy', 'scipy'));"
-        "assert not bad, bad;"
-        "assert not any('site-packages' in (getattr(v, '__file__', '') or '') "
-        "for v in list(sys.modules.values())); print('ok')")
-    run = subprocess.run([sys.executable, "-S", "-c", code, f"{unzipped}/resources"],
-                         capture_output=True, text=True)
-    assert run.returncode == 0 and run.stdout.strip() == "ok", run.stderr
+    run_stdlib_only(f"{unzipped}/resources",
+                    f"m = s.{STRUCTURE.model_name}(instance_name='x', resources=sys.argv[1]);"
+                    "m.enter_initialization_mode(); m.exit_initialization_mode();"
+                    "m.set_real([0], [1.0]); assert m.do_step(0.0, 0.02);")

@@ -1,5 +1,5 @@
-"""`isofmu sweep` and `isofmu design`: the Fig. 22.14 study against an independent reference,
-identical results from every executor, resuming an interrupted sweep, and bad input."""
+"""`isofmu sweep`: the Fig. 22.14 study against an independent reference, identical results
+from every executor, resuming an interrupted sweep, and bad input."""
 
 import json
 import math
@@ -13,51 +13,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from helpers import SCENARIOS
+from helpers import coarse_sweep as coarse
 from isofmu import cli, sweep as sweep_module
 from reference import TABLE_22_2, mck, zoh_response
-
-COARSE = """
-[scenario]
-name = "coarse"
-[model]
-equipment.damping_ratio = 0.05
-[ground_motion]
-record = "{record}"
-scale_to_pga = 3.4155
-[simulation]
-outputs = ["equipment.acceleration", "structure.acceleration", "base.acceleration"]
-[[case]]
-name = "isolated"
-[sweep]
-equipment.frequency_ratio = {{ spacing = "log", from = 0.1, to = 10.0, count = {count} }}
-[[sweep.expect]]
-output = "equipment.acceleration"
-stat = "argmax"
-min = 0.15
-max = 0.35
-why = "Fig. 22.14, on a coarse grid"
-"""
-
-
-def coarse(tmp_path, count=9, name="s.toml"):
-    p = tmp_path / name
-    p.write_text(COARSE.format(record=ROOT / "records" / "elcentro_1940_ns.csv", count=count))
-    return p
-
 
 def sweep(*args):
     return cli.main(["sweep", *map(str, args)])
 
 
-def reference_peaks(ratio):
-    """scipy-expm peaks for one point, parameters derived here by hand from Table 22.2."""
+def reference_peaks(a, ratio):
+    """scipy-expm peaks for one point of a (the record scaled to the Handbook's PGA), parameters
+    derived here by hand from Table 22.2."""
     p = dict(TABLE_22_2)
     w_s = math.sqrt(p["structure.stiffness"] / p["structure.mass"])
     p["equipment.stiffness"] = p["equipment.mass"] * (ratio * w_s) ** 2
     p["equipment.damping"] = 2 * 0.05 * math.sqrt(p["equipment.stiffness"] * p["equipment.mass"])
-    data = np.loadtxt(ROOT / "records" / "elcentro_1940_ns.csv", delimiter=",", skiprows=1)
-    a = data[:, 1] * 3.4155 / np.max(np.abs(data[:, 1]))
     _, _, acc = zoh_response(*mck(p), a[:-1], 0.02)
     return np.max(np.abs(acc), axis=0)
 
@@ -67,7 +38,8 @@ def read_sweep(path):
     return lines[0].split(","), [row.split(",") for row in lines[1:]]
 
 
-def test_coarse_fig22_14_matches_independent_reference(tmp_path, fmu_path, capsys):
+def test_coarse_fig22_14_matches_independent_reference(tmp_path, fmu_path, elcentro_scaled,
+                                                         capsys):
     out = tmp_path / "out"
     assert sweep(coarse(tmp_path), "--workers", 2, "--quiet", "--check", "--out", out,
                  "--fmu", fmu_path) == 0
@@ -77,7 +49,7 @@ def test_coarse_fig22_14_matches_independent_reference(tmp_path, fmu_path, capsy
                       "peak base.acceleration [m/s2]"]
     assert len(rows) == 9 and [int(r[0]) for r in rows] == list(range(9))
     for r in rows:
-        ref = reference_peaks(float(r[2]))
+        ref = reference_peaks(elcentro_scaled[1], float(r[2]))
         got = np.array([float(x) for x in r[3:]])
         assert np.allclose(got, ref, rtol=1e-9, atol=0), (r[2], got, ref)
     s = json.loads((out / "summary.json").read_text())
@@ -98,7 +70,7 @@ def test_full_fig22_14_scenario_reproduces_the_handbook(tmp_path, fmu_path):
     """200 points: the equipment peak lies at 0.23-0.24 (tuning to w_1), and the equipment
     curve drops below the structure's near 0.16, close to eq. 22.26's 0.169."""
     out = tmp_path / "fig"
-    assert sweep(ROOT / "scenarios" / "fig22_14_frequency_ratio.toml", "--quiet", "--check",
+    assert sweep(SCENARIOS / "fig22_14_frequency_ratio.toml", "--quiet", "--check",
                  "--out", out, "--fmu", fmu_path) == 0
     s = json.loads((out / "summary.json").read_text())
     f = s["findings"]["isolated"]
@@ -220,27 +192,3 @@ def test_grid_of_two_parameters(tmp_path, fmu_path):
     # more bearing damping, less base acceleration at the same equipment ratio (isolation)
     base = {(float(r[2]), float(r[3])): float(r[6]) for r in rows}
     assert base[(0.2, 0.05)] > base[(0.2, 0.15)] > base[(0.2, 0.25)]
-
-
-def test_design_reports_the_guideline(capsys):
-    assert cli.main(["design"]) == 0
-    out = capsys.readouterr().out
-    assert "2.4597, 21.4129, 52.7398 rad/s" in out and "critical ratio (eq. 22.26) = 0.1694" \
-        in out and "NOT SATISFIED: w_e/w_s = 5.0002" in out
-    k_max = 3000 * (0.16938 * math.sqrt(3.3030e7 / 3.0e5)) ** 2
-    assert f"k_e <= {k_max:.4g} N/m" in out
-    assert cli.main(["design", "--param", "equipment.frequency_ratio=0.12"]) == 0
-    out = capsys.readouterr().out
-    assert "SATISFIED: w_e/w_s = 0.1200 <= 0.1694, margin 41.2%" in out
-    assert cli.main(["design", "--param", "equipment.frequency_ratio=0.23"]) == 0
-    assert "WARNING" in capsys.readouterr().out  # near the tuning ratio 0.240
-
-
-def test_design_from_a_scenario_and_bad_input(tmp_path, capsys):
-    p = coarse(tmp_path)
-    assert cli.main(["design", str(p), "--param", "fixed_base=true"]) == 0
-    assert "(fixed base)" in capsys.readouterr().out
-    assert cli.main(["design", "--param", "equipment.mas=3"]) == 2
-    err = capsys.readouterr().err
-    assert 'unknown key "equipment.mas" (did you mean "equipment.mass"?)' in err
-    assert err.count("\n") == 1

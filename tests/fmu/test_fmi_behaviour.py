@@ -1,21 +1,21 @@
-"""FMI 2.0 behaviour of the FMU in fmpy: state, reset, instances, step sizes, errors, cycles."""
+"""FMI 2.0 behaviour of the FMU in fmpy: state (in this process and in a fresh one), reset,
+instances, step sizes, errors, cycles."""
 
 import gc
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
+from helpers import LONG_INPUT, step_run, steps
+from isofmu.fmu.structure_interface import OUTPUT_NAMES as OUTS
 from isofmu.runner import FmuError, FmuRunner
-from reference import mck
+from reference import mck, state_space
 from scipy.linalg import expm
 
-OUTS = ["equipment.displacement", "structure.displacement", "base.displacement",
-        "equipment.velocity", "structure.velocity", "base.velocity", "equipment.acceleration",
-        "structure.acceleration", "base.acceleration", "structure.base_shear", "bearing.force",
-        "equipment.peak_acceleration", "structure.peak_acceleration", "base.peak_acceleration",
-        "base.peak_displacement"]
 RNG = np.random.default_rng(7)
 ACCEL = RNG.normal(size=400) * 2.0
 
@@ -25,18 +25,6 @@ def runner(fmu_path, unzipped):
     r = FmuRunner(fmu_path, unzip_dir=unzipped)
     yield r
     r.close()
-
-
-def step_run(r, accel, h=0.02, t0=0.0):
-    """Drive an initialised instance; returns the outputs after each step."""
-    fmu, vin = r.fmu, [r.vr("ground_acceleration")]
-    vrs = [r.vr(o) for o in OUTS]
-    rows = []
-    for i, u in enumerate(accel):
-        fmu.setReal(vin, [float(u)])
-        fmu.doStep(t0 + i * h, h)
-        rows.append(fmu.getReal(vrs))
-    return np.array(rows)
 
 
 def test_state_get_set_continues_bit_identically(runner):
@@ -65,6 +53,53 @@ def test_serialized_state_continues_bit_identically_in_another_instance(runner, 
         got = step_run(other, ACCEL[100:], t0=2.0)
         other.fmu.freeFMUstate(state)
     assert np.array_equal(expected, got)
+
+
+# -- state across processes --------------------------------------------------------------------
+
+CHILD = r"""
+import sys
+import numpy as np
+from isofmu.runner import FmuRunner
+fmu, unzipped, blob, inputs, out = sys.argv[1:6]
+outs = sys.argv[6].split(",")
+accel = np.load(inputs)
+with FmuRunner(fmu, "resumed", unzipped) as r:
+    r.initialize()  # defaults: the state brings every value back, parameters included
+    state = r.fmu.deSerializeFMUstate(open(blob, "rb").read())
+    r.fmu.setFMUstate(state)
+    r.fmu.freeFMUstate(state)
+    vin, vrs = [r.vr("ground_acceleration")], [r.vr(o) for o in outs]
+    rows = []
+    for i, u in enumerate(accel):
+        r.fmu.setReal(vin, [float(u)])
+        r.fmu.doStep(2.0 + i * 0.02, 0.02)
+        rows.append(r.fmu.getReal(vrs))
+np.save(out, np.array(rows))
+"""
+
+
+@pytest.mark.parametrize("params", [{}, {"integrator": 2, "substeps": 3, "fixed_base": True}],
+                         ids=["exact", "newmark-fixed-base"])
+def test_serialized_state_continues_bit_identically_in_a_fresh_process(fmu_path, unzipped,
+                                                                       tmp_path, params):
+    accel = LONG_INPUT
+    with FmuRunner(fmu_path, "uninterrupted", unzipped) as r:
+        expected = r.run(accel, 0.02, OUTS, params=params)[101:]  # after steps 100..159
+    with FmuRunner(fmu_path, "first-half", unzipped) as r:
+        r.initialize(params)
+        steps(r, accel[:100])
+        state = r.fmu.getFMUstate()
+        (tmp_path / "state.bin").write_bytes(r.fmu.serializeFMUstate(state))
+        r.fmu.freeFMUstate(state)
+    np.save(tmp_path / "inputs.npy", accel[100:])
+    subprocess.run([sys.executable, "-c", CHILD, str(fmu_path), str(unzipped),
+                    str(tmp_path / "state.bin"), str(tmp_path / "inputs.npy"),
+                    str(tmp_path / "out.npy"), ",".join(OUTS)], check=True, cwd=tmp_path,
+                   timeout=120)
+    got = np.load(tmp_path / "out.npy")
+    assert got.shape == expected.shape and np.array_equal(got, expected)
+    assert np.any(got != 0.0)
 
 
 def test_reset_reruns_identically(runner):
@@ -105,8 +140,7 @@ def test_step_size_changes_mid_run(runner):
     fmu, vin = runner.fmu, [runner.vr("ground_acceleration")]
     vrs = [runner.vr(o) for o in OUTS[:6]]
     M, K, C = mck()
-    A = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
-    B = np.r_[np.zeros(3), -np.ones(3)]
+    A, B = state_space(M, K, C)
     z, t = np.zeros(6), 0.0
     for i, h in enumerate(steps):
         u = math.sin(0.7 * t) * 3.0

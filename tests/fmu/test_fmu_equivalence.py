@@ -3,36 +3,27 @@ frequency response, and time histories from scipy's expm and a textbook Newmark 
 
 import math
 
-import fmpy
 import numpy as np
 import pytest
 from scipy.linalg import eigh
 
-from reference import TABLE_22_2, foh_response, mck, newmark_response, zoh_response
+from helpers import simulate
+from isofmu.fmu.structure_interface import CALCULATED
+from reference import (TABLE_22_2, damped_transmissibility, foh_response, mck, newmark_response,
+                       zoh_response)
 
 ACCELS = ["equipment.acceleration", "structure.acceleration", "base.acceleration"]
 STATE = ["equipment.displacement", "structure.displacement", "base.displacement",
          "equipment.velocity", "structure.velocity", "base.velocity"]
 
 
-def simulate(fmu_path, t, a, h, stop=None, outputs=None, **params):
-    sig = np.array(list(zip(t, a)), dtype=[("time", float), ("ground_acceleration", float)])
-    return fmpy.simulate_fmu(str(fmu_path), stop_time=t[-1] if stop is None else stop,
-                             output_interval=h, input=sig, start_values=params,
-                             output=outputs)
-
-
 # -- modal quantities (calculated parameters read from the FMU) --------------------------------
 
 def calculated(fmu_path, **params):
     from isofmu.runner import FmuRunner
-    names = ["natural_frequency[1]", "natural_frequency[2]", "natural_frequency[3]",
-             "isolation_frequency_estimate", "critical_frequency_ratio",
-             "equipment_frequency_ratio", "equipment.frequency", "structure.frequency",
-             "bearing.frequency"]
     with FmuRunner(fmu_path) as r:
         r.initialize(params)
-        return r.get(names)
+        return r.get([v.name for v in CALCULATED])  # every calculated parameter
 
 
 def test_natural_frequencies_isolated(fmu_path):
@@ -65,17 +56,12 @@ def test_calculated_parameters_follow_parameters(fmu_path):
     M, K, _ = mck(p)
     assert np.allclose([c[f"natural_frequency[{i}]"] for i in (1, 2, 3)],
                        np.sqrt(eigh(K, M, eigvals_only=True)), rtol=1e-9)
-    assert math.isclose(c["isolation_frequency_estimate"], math.sqrt(4.0e6 / 406000.0),
+    m_total = p["equipment.mass"] + p["structure.mass"] + p["base.mass"]  # 406000 kg
+    assert math.isclose(c["isolation_frequency_estimate"], math.sqrt(4.0e6 / m_total),
                         rel_tol=1e-12)
 
 
 # -- harmonic steady state ---------------------------------------------------------------------
-
-def damped_transmissibility(omega, fixed_base=False):
-    M, K, C = mck(fixed_base=fixed_base)
-    x = np.linalg.solve(K - omega**2 * M + 1j * omega * C, -M @ np.ones(len(M)))
-    return np.abs(-omega**2 * x + 1.0)
-
 
 def fitted_amplitude(t, y, omega):
     basis = np.column_stack([np.cos(omega * t), np.sin(omega * t), np.ones_like(t)])

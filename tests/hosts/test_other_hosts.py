@@ -26,10 +26,10 @@ import fmpy
 import numpy as np
 import pytest
 
+from helpers import TESTS, simulate
 from isofmu.system import libcosim_time_series  # libcosimpy 0.0.6 drops a sample
 
-HERE = Path(__file__).resolve().parent
-HOST_C = HERE / "c_host" / "host.c"
+HOST_C = TESTS / "c_host" / "host.c"
 H = 0.02
 H_NS = 20_000_000  # libcosim's time is in integer nanoseconds
 RTOL = 1e-12
@@ -55,13 +55,11 @@ def model(fmu_path):
 def fmpy_reference(fmu_path, elcentro, model):
     t, a = elcentro
     _, _, outputs = model
-    sig = np.array(list(zip(t, a)), dtype=[("time", float), ("ground_acceleration", float)])
     cache = {}
 
     def reference(case):
         if case not in cache:
-            cache[case] = fmpy.simulate_fmu(str(fmu_path), stop_time=t[-1], output_interval=H,
-                                            input=sig, start_values=CASES[case], output=outputs)
+            cache[case] = simulate(fmu_path, t, a, H, outputs=outputs, **CASES[case])
         return cache[case]
     return reference
 

@@ -15,10 +15,9 @@ from fmpy.util import validate_result as util_validate_result
 
 from isofmu import __version__, crosscheck
 from isofmu.fmus import STRUCTURE
-
-MODEL_NAME = STRUCTURE.model_name
 from reference import TABLE_22_2, mck, zoh_response
 
+MODEL_NAME = STRUCTURE.model_name
 # fmpy's result comparison imports scipy.ndimage.filters (deprecated namespace)
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 

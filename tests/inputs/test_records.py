@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import ELCENTRO
+from helpers import ELCENTRO
 from isofmu.records import G, RecordError, read_at2, read_column, read_csv, read_record, \
     write_csv
 

@@ -55,7 +55,7 @@ def test_rigid_bearings_is_the_limit_of_eq_22_20():
                            cf.rigid_bearing_accelerations(P, w), rtol=1e-6)
 
 
-@pytest.mark.parametrize("k_e", [8.258e6, 2.0e6, 3.0e5, 5.0e4])
+@pytest.mark.parametrize("k_e", [TABLE_22_2["equipment.stiffness"], 2.0e6, 3.0e5, 5.0e4])
 def test_equipment_frequency_excitation_eq_22_22(k_e):
     p = dict(P, **{"equipment.stiffness": k_e})
     w_e = math.sqrt(k_e / p["equipment.mass"])

@@ -1,0 +1,165 @@
+"""The one home of the helpers the tests share: where things are, driving an FMU instance step by
+step, reading a model description, running the FMU's code under ``python -S``, running the CLI,
+writing scenario files, and hypothesis settings. Fixtures live in conftest.py; the independent
+references (numpy/scipy, Table 22.2) in reference.py."""
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import numpy as np
+from hypothesis import HealthCheck, settings
+
+from isofmu.fmu.structure_interface import OUTPUT_NAMES
+
+TESTS = Path(__file__).resolve().parent
+ROOT = TESTS.parent
+ELCENTRO = ROOT / "records" / "elcentro_1940_ns.csv"
+SCENARIOS = ROOT / "scenarios"
+ELCENTRO_SCENARIO = SCENARIOS / "elcentro_isolated_vs_fixed.toml"
+
+#: hypothesis: reproducible, no example database, no deadline (FMU and kernel runs vary in time)
+FAST = settings(deadline=None, derandomize=True, database=None,
+                suppress_health_check=[HealthCheck.too_slow])
+
+#: Table 22.2's (stiffness, mass, damping) of each spring-mass pair, by the model's group name
+GROUPS = {"equipment": ("equipment.stiffness", "equipment.mass", "equipment.damping"),
+          "structure": ("structure.stiffness", "structure.mass", "structure.damping"),
+          "bearing": ("bearing.stiffness", "base.mass", "bearing.damping")}
+
+# inputs of the FMI abuse and state tests (seed 11: the short input, then the long one)
+_RNG = np.random.default_rng(11)
+SHORT_INPUT = (_RNG.normal(size=60) * 2.0).tolist()
+LONG_INPUT = _RNG.normal(size=160) * 2.0 + 0.5
+
+
+# -- driving an initialised FmuRunner instance -------------------------------------------------
+
+def outputs(r, names=OUTPUT_NAMES):
+    """The instance's current outputs (every output, in value-reference order, by default)."""
+    return np.array(r.fmu.getReal([r.vr(o) for o in names]))
+
+
+def step_run(r, accel, h=0.02, t0=0.0, names=OUTPUT_NAMES):
+    """Step an initialised instance through accel (held over each step); every fmi2DoStep must
+    return fmi2OK. Returns the outputs after each step, one row per step."""
+    vin, vrs = [r.vr("ground_acceleration")], [r.vr(o) for o in names]
+    rows = []
+    for i, u in enumerate(accel):
+        r.fmu.setReal(vin, [float(u)])
+        assert r.do_step_status(t0 + i * h, h) == 0
+        rows.append(r.fmu.getReal(vrs))
+    return np.array(rows)
+
+
+def steps(r, accel, t0=0.0, h=0.02):
+    """step_run, returning only the outputs after the last step."""
+    step_run(r, accel, h, t0)
+    return outputs(r)
+
+
+def logged(r, *words):
+    """Whether one log message of the instance holds every one of words."""
+    return any(all(w in m for w in words) for _, _, m in r.messages)
+
+
+def fresh_instance_works(fmu_path, unzipped, reference, accel=SHORT_INPUT):
+    """A new instance in this process runs accel exactly as the reference run did."""
+    from isofmu.runner import FmuRunner
+    with FmuRunner(fmu_path, "after", unzipped) as r:
+        assert np.array_equal(r.run(accel, 0.02, OUTPUT_NAMES), reference)
+
+
+def simulate(fmu_path, t, a, h, stop=None, outputs=None, **params):
+    """fmpy.simulate_fmu with the record (t, a) as the ground acceleration input."""
+    import fmpy
+    sig = np.array(list(zip(t, a)), dtype=[("time", float), ("ground_acceleration", float)])
+    return fmpy.simulate_fmu(str(fmu_path), stop_time=t[-1] if stop is None else stop,
+                             output_interval=h, input=sig, start_values=params,
+                             output=outputs)
+
+
+# -- reading an FMU ----------------------------------------------------------------------------
+
+def model_description_xml(fmu_path):
+    """The FMU's modelDescription.xml, parsed (ElementTree root)."""
+    with zipfile.ZipFile(fmu_path) as z:
+        return ET.fromstring(z.read("modelDescription.xml"))
+
+
+def scalar_variables(md):
+    """{name: ScalarVariable element} of a parsed model description."""
+    return {sv.get("name"): sv for sv in md.find("ModelVariables")}
+
+
+def run_stdlib_only(resources, body, forbidden=("numpy", "scipy")):
+    """Run body under python -S (no site-packages) after importing the FMU's entry module from
+    resources as ``s``; then no module of forbidden and nothing from site-packages may be
+    loaded. The snippet must print 'ok'."""
+    code = (
+        "import importlib, sys; sys.path.insert(0, sys.argv[1]);"
+        "s = importlib.import_module(open(sys.argv[1] + '/slavemodule.txt').read().strip());"
+        + body +
+        f"bad = sorted(k for k in sys.modules if k.split('.')[0] in {tuple(forbidden)!r});"
+        "assert not bad, bad;"
+        "assert not any('site-packages' in (getattr(v, '__file__', '') or '') "
+        "for v in list(sys.modules.values())); print('ok')")
+    run = subprocess.run([sys.executable, "-S", "-c", code, str(resources)],
+                         capture_output=True, text=True)
+    assert run.returncode == 0 and run.stdout.strip() == "ok", run.stderr
+
+
+# -- the command line and scenario files ------------------------------------------------------
+
+def isofmu_run(*args):
+    """``isofmu run ARGS`` through cli.main: the exit code."""
+    from isofmu import cli
+    return cli.main(["run", *map(str, args)])
+
+
+def write_scenario(tmp_path, text, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+#: a minimal valid scenario: one second of El Centro (path relative to the checkout)
+GOOD_SCENARIO = """
+[scenario]
+name = "t"
+[ground_motion]
+record = "records/elcentro_1940_ns.csv"
+[simulation]
+stop_time = 1.0
+"""
+
+#: a sweep of the equipment frequency ratio on a coarse grid (Fig. 22.14)
+COARSE_SWEEP = """
+[scenario]
+name = "coarse"
+[model]
+equipment.damping_ratio = 0.05
+[ground_motion]
+record = "{record}"
+scale_to_pga = 3.4155
+[simulation]
+outputs = ["equipment.acceleration", "structure.acceleration", "base.acceleration"]
+[[case]]
+name = "isolated"
+[sweep]
+equipment.frequency_ratio = {{ spacing = "log", from = 0.1, to = 10.0, count = {count} }}
+[[sweep.expect]]
+output = "equipment.acceleration"
+stat = "argmax"
+min = 0.15
+max = 0.35
+why = "Fig. 22.14, on a coarse grid"
+"""
+
+
+def coarse_sweep(tmp_path, count=9, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(COARSE_SWEEP.format(record=ELCENTRO, count=count))
+    return p
