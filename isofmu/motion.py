@@ -1,4 +1,5 @@
-"""Synthetic ground motions (harmonic, sine sweep, white noise, Kanai-Tajimi), as ``Record``s.
+"""Ground motions as the FMU sees them: synthetic motions (harmonic, sine sweep, white noise,
+Kanai-Tajimi) as ``Record``s, and any record's value at the communication points.
 
 All accelerations are in m/s2, frequencies in rad/s, times in s. Random motions are seeded and
 reproducible (numpy's PCG64 generator).
@@ -8,7 +9,7 @@ import math
 
 import numpy as np
 
-from .fmu import kernel
+from .fmu import kernel, sampler
 from .records import Record
 
 
@@ -87,3 +88,14 @@ def kanai_tajimi(s0, omega_g, zeta_g, duration, dt, seed, envelope=None):
         z = phi @ z + gam * wi
     return Record(t, acc, dt, f"Kanai-Tajimi, S0 {s0:g} m2/s3, omega_g {omega_g:g} rad/s, "
                   f"zeta_g {zeta_g:g}, seed {seed}", description="kanai_tajimi")
+
+
+def input_at(record, times):
+    """The ground acceleration at communication points, by the one sampler the
+    GroundMotionSource FMU plays records with (``isofmu.fmu.sampler``): the sample itself at a
+    sample time (to 1e-9 sample intervals, so k * step hits the samples exactly), the linear
+    interpolation between samples, 0 after the record's end (the scenario refuses times past
+    the end unless it pads with zeros). So ``isofmu run`` and the SSP system feed the structure
+    the same numbers, bit for bit."""
+    at = sampler.Record(record.dt, record.accel.tolist(), record.source).at
+    return np.array([at(float(t)) for t in times])

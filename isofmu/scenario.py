@@ -339,21 +339,6 @@ def _scaled(chk, table, where, rec):
     return rec
 
 
-def input_at(record, times, pad):
-    """The ground acceleration at communication points: linear interpolation of the record
-    (what fmpy does with an input table), the sample itself at a point within 1e-9 sample
-    intervals of a sample time (so k * step hits the samples exactly), zero after the
-    record's end if padded."""
-    t = record.time
-    a = np.interp(times, t, record.accel)
-    k = np.rint((times - t[0]) / record.dt)
-    on_sample = (np.abs((times - t[0]) / record.dt - k) < 1e-9) & (k >= 0) & (k < len(t))
-    a[on_sample] = record.accel[k[on_sample].astype(int)]
-    if pad:
-        a[times > t[-1] + 1e-9 * record.dt] = 0.0
-    return a
-
-
 # ----------------------------------------------------------------------------------------------
 # The whole file
 # ----------------------------------------------------------------------------------------------

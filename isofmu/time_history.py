@@ -8,7 +8,8 @@ import numpy as np
 
 from . import expect, output
 from .model import OUTPUT_UNITS, PEAK_OUTPUTS
-from .scenario import ScenarioError, input_at
+from .motion import input_at
+from .scenario import ScenarioError
 from .stats import fitted_amplitude, peak
 
 def steps(scenario):
@@ -39,7 +40,7 @@ class Result:
 def simulate(scenario, runner, progress):
     n = steps(scenario)
     times = np.round(np.arange(n + 1) * scenario.step, 12)  # 0.06, not 0.06000000000000001
-    u = input_at(scenario.motion, times[:-1], scenario.motion_info["pad_zeros"])
+    u = input_at(scenario.motion, times[:-1])
     # the FMU's running peaks are recorded for every case (summary.json: fmu_running_peaks)
     names = scenario.outputs + [o for o in PEAK_OUTPUTS if o not in scenario.outputs]
     series = {}

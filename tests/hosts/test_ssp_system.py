@@ -46,10 +46,11 @@ def scenario_run(fmu_path, tmp_path_factory):
 @pytest.fixture(scope="module")
 def ground_input():
     """The ground acceleration ``isofmu run`` holds over each step, at t_0 .. t_{N-1}."""
-    from isofmu.scenario import input_at, load
+    from isofmu.motion import input_at
+    from isofmu.scenario import load
     sc = load(SCENARIO)
     n = int(round(sc.stop_time / sc.step))
-    return input_at(sc.motion, np.arange(n) * sc.step, sc.motion_info["pad_zeros"])
+    return input_at(sc.motion, np.arange(n) * sc.step)
 
 
 def agreement(got, rows, outputs=OUTPUTS):
@@ -72,7 +73,7 @@ def test_ssp_layout_and_the_copy_in_scenarios_is_current(ssp):
                                         "resources/IsolatedStructureEquipment.fmu"]
         ssd = z.read("SystemStructure.ssd")
     assert ssd == system.SCENARIO_COPY.read_bytes(), \
-        "scenarios/system/SystemStructure.ssd is stale: python -m isofmu.system --update-copy"
+        "scenarios/system/SystemStructure.ssd is stale: isofmu system --update-copy"
     read_ssd(str(ssp), validate=True)  # fmpy validates against the SSP 1.0 schema
     assert system.default_experiment(ssp) == (0.0, 53.76, 0.02)
     params = {p.name: p.value for p in system.fmpy_parameter_set(ssp).parameters}
