@@ -17,6 +17,10 @@ VARIABLES = (
     output("ground_acceleration", "m/s2", "Acceleration",
            "a_g(t) = scale * record(t): linear interpolation of the record at the communication "
            "point, 0 after its end", depends=("scale",)),
+    output("ground_acceleration_slope", "m/s3", "Jerk",
+           "slope of scale * record over the record interval starting at the communication "
+           "point (0 from the last sample on): connect it to the structure's "
+           "ground_acceleration_slope for a first-order hold", depends=("scale",)),
     parameter("scale", 1.0, "factor applied to the record's values", "1"),
     calculated("peak_ground_acceleration", "m/s2", "Acceleration",
                "|scale| times the record's peak ground acceleration: the PGA of the output",

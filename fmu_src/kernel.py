@@ -9,14 +9,16 @@ Model (eq. 22.11), displacements relative to the ground, x = (x_e, x_s, x_b):
 
     M x'' + C x' + K x = -M r a_g,   r = (1, 1, 1)
 
-State z = (x_e, x_s, x_b, v_e, v_s, v_b); a co-simulation master holds the ground acceleration
-a_g constant over each communication step, so one step is the affine map z' = Phi z + Gamma a_g.
-Both integrators reduce to such a map:
+State z = (x_e, x_s, x_b, v_e, v_s, v_b). Over a communication step the ground acceleration is
+a line, a_g(t_n + tau) = a_n + r tau (first-order hold: a recorded accelerogram interpolated
+linearly between samples, as structural codes and the Handbook's Newmark-beta treat it; r = 0 is
+the zero-order hold of a master that sends no slope), so one step is the affine map
+z' = Phi z + Ga a_n + Gr r. Both integrators reduce to such a map:
 
-* exact: [[Phi, Gamma], [0, 1]] = expm(h [[A, B], [0, 0]]) (scaling and squaring, Taylor core);
-* Newmark-beta: the average-acceleration recurrence (gamma = 1/2, beta = 1/4 by default), with
-  the acceleration at the start of every step taken from equilibrium with the held input, which
-  makes the recurrence an affine map of (z, a_g) as well.
+* exact: expm(h [[A, B, 0], [0, 0, 1], [0, 0, 0]]) of the augmented state (z, a_g, r) (balancing,
+  scaling and squaring, Taylor core): the exact response to the piecewise-linear input;
+* Newmark-beta: the textbook recurrence (gamma = 1/2, beta = 1/4 by default), equilibrium at
+  both ends of the step with the input's values there.
 
 The fixed-base variant (eq. 22.14) keeps the six-entry state with x_b = v_b = 0 identically.
 """
@@ -240,19 +242,27 @@ def _state_space(p):
 
 
 def exact_map(p, h):
-    """Exact affine map over h for a held input: expm of the augmented matrix."""
+    """Exact affine map over h for a first-order-hold input a_g(t_n + tau) = a_n + r tau:
+    z' = Phi z + Ga a_n + Gr r, from expm(h [[A, B, 0], [0, 0, 1], [0, 0, 0]]) (the augmented
+    state (z, a_g, r); exact for any h, no discretisation error). A held input is r = 0."""
     a, b = _state_space(p)
-    aug = [[x * h for x in row] + [bi * h] for row, bi in zip(a, b)] + [[0.0] * (N_STATE + 1)]
+    n = N_STATE
+    aug = [[x * h for x in row] + [bi * h, 0.0] for row, bi in zip(a, b)]
+    aug += [[0.0] * (n + 1) + [h], [0.0] * (n + 2)]
     e = expm(aug)
-    return [row[:N_STATE] for row in e[:N_STATE]], [row[N_STATE] for row in e[:N_STATE]]
+    return ([row[:n] for row in e[:n]], [row[n] for row in e[:n]],
+            [row[n + 1] for row in e[:n]])
 
 
 def newmark_map(p, h):
-    """Affine map of one Newmark-beta step of length h with a held input.
+    """Affine map z' = Phi z + Ga a_n + Gr r of one textbook Newmark-beta step of length h
+    (the Handbook's method, sec. 22.3.4) for the input a_g(t_n + tau) = a_n + r tau.
 
-    Per step: a_n = M^-1 (f - C v_n - K x_n) with f = -M r a_g (equilibrium with the newly set
-    input), then (M + gamma h C + beta h^2 K) a_{n+1} = f - C v~ - K x~ with the predictors
-    x~ = x_n + h v_n + (1/2 - beta) h^2 a_n, v~ = v_n + (1 - gamma) h a_n.
+    Per step: a_n = M^-1 (f_n - C v_n - K x_n) with f = -M r_1 a_g (equilibrium at t_n; for a
+    continuous input the same as the previous step's end), then the end-of-step equilibrium with
+    the load at t_{n+1}, (M + gamma h C + beta h^2 K) a_{n+1} = f_{n+1} - C v~ - K x~, f_{n+1} =
+    -M r_1 (a_n + r h), with the predictors x~ = x_n + h v_n + (1/2 - beta) h^2 a_n,
+    v~ = v_n + (1 - gamma) h a_n. A held input (r = 0) loads both ends with a_n.
     """
     m, k, c = matrices(p)
     n = len(m)
@@ -261,13 +271,15 @@ def newmark_map(p, h):
          for i in range(n)]
     s_inv = _solve(s, [[float(i == j) for j in range(n)] for i in range(n)])
 
-    def step(x, v, ag):
-        f = [-m[i] * ag for i in range(n)]
-        a0 = [(f[i] - sum(c[i][j] * v[j] + k[i][j] * x[j] for j in range(n))) / m[i]
+    def step(x, v, ag, slope):
+        f0 = [-m[i] * ag for i in range(n)]
+        f1 = [-m[i] * (ag + slope * h) for i in range(n)]
+        a0 = [(f0[i] - sum(c[i][j] * v[j] + k[i][j] * x[j] for j in range(n))) / m[i]
               for i in range(n)]
         xp = [x[i] + h * v[i] + (0.5 - be) * h * h * a0[i] for i in range(n)]
         vp = [v[i] + (1.0 - g) * h * a0[i] for i in range(n)]
-        rhs = [f[i] - sum(c[i][j] * vp[j] + k[i][j] * xp[j] for j in range(n)) for i in range(n)]
+        rhs = [f1[i] - sum(c[i][j] * vp[j] + k[i][j] * xp[j] for j in range(n))
+               for i in range(n)]
         a1 = [sum(s_inv[i][j] * rhs[j] for j in range(n)) for i in range(n)]
         return ([xp[i] + be * h * h * a1[i] for i in range(n)],
                 [vp[i] + g * h * a1[i] for i in range(n)])
@@ -276,22 +288,20 @@ def newmark_map(p, h):
         pad = [0.0] * (3 - n)
         return x + pad + v + pad
 
-    cols = []
-    for j in range(2 * n):
+    zero = [0.0] * n
+    phi = [[0.0] * N_STATE for _ in range(N_STATE)]
+    for jj, j in zip(list(range(n)) + [3 + i for i in range(n)], range(2 * n)):
         unit = [0.0] * (2 * n)
         unit[j] = 1.0
-        cols.append(embed(*step(unit[:n], unit[n:], 0.0)))
-    gamma = embed(*step([0.0] * n, [0.0] * n, 1.0))
-    phi = [[0.0] * N_STATE for _ in range(N_STATE)]
-    idx = list(range(n)) + [3 + i for i in range(n)]
-    for jj, col in zip(idx, cols):
-        for i in range(N_STATE):
-            phi[i][jj] = col[i]
-    return phi, gamma
+        for i, x in enumerate(embed(*step(unit[:n], unit[n:], 0.0, 0.0))):
+            phi[i][jj] = x
+    return phi, embed(*step(zero, zero, 1.0, 0.0)), embed(*step(zero, zero, 0.0, 1.0))
 
 
 def output_rows(p):
-    """Rows y = Y z + D a_g_held for accelerations (e, s, b), base shear and bearing force."""
+    """Rows y = Y z + D a_g for accelerations (e, s, b), base shear and bearing force, with a_g
+    the ground acceleration at the same instant (it enters the fixed-base base acceleration
+    only)."""
     m, k, c = matrices(p)
     n = len(m)
     rows = []
@@ -314,7 +324,7 @@ def output_rows(p):
 
 
 def substep_map(p, h):
-    """(Phi, Gamma) of one internal substep for a communication step h."""
+    """(Phi, Ga, Gr) of one internal substep for a communication step h."""
     hs = h / p["substeps"]
     return exact_map(p, hs) if p["integrator"] == EXACT else newmark_map(p, hs)
 
@@ -323,37 +333,43 @@ def substep_map(p, h):
 # The stepper: straight-line arithmetic on closure constants (do_step runs millions of times)
 # ----------------------------------------------------------------------------------------------
 
-def make_stepper(phi, gamma, rows, direct, substeps):
-    """Return step(buf, off, ag) advancing the outputs stored at buf[off:off+N_OUTPUTS].
+def make_stepper(phi, ga, gr, rows, direct, substeps, h):
+    """Return step(buf, off, ag, r) advancing the outputs stored at buf[off:off+N_OUTPUTS]
+    over a communication step h whose input is a_g(t_n + tau) = ag + r tau.
 
     buf[off:off+6] is the state (x_e, x_s, x_b, v_e, v_s, v_b); the step writes all outputs,
-    updating the running peaks at every substep. Coefficients live in closure cells so the
-    hot path does no indexing, no loops over matrices and no work that depends only on h.
+    updating the running peaks at every substep (whose loads follow the line). Coefficients
+    live in closure cells so the hot path does no indexing, no loops over matrices and no work
+    that depends only on h.
     """
     (p00, p01, p02, p03, p04, p05), (p10, p11, p12, p13, p14, p15), \
         (p20, p21, p22, p23, p24, p25), (p30, p31, p32, p33, p34, p35), \
         (p40, p41, p42, p43, p44, p45), (p50, p51, p52, p53, p54, p55) = phi
-    g0, g1, g2, g3, g4, g5 = gamma
+    g0, g1, g2, g3, g4, g5 = ga
+    q0, q1, q2, q3, q4, q5 = gr
     (e0, e1, e2, e3, e4, e5), (s0, s1, s2, s3, s4, s5), (b0, b1, b2, b3, b4, b5), \
         (v0, v1, v2, v3, v4, v5), (f0, f1, f2, f3, f4, f5) = rows
     db = direct[2]
-    n_sub = range(substeps)
+    # the time of each substep's end within the step (the last one is h itself)
+    ends = tuple(h * (j + 1) / substeps for j in range(substeps - 1)) + (h,)
     end = N_OUTPUTS
 
-    def step(buf, off, ag):
+    def step(buf, off, ag, r):
         xe, xs, xb, ve, vs, vb = buf[off:off + 6]
         pe, ps, pb, pd = buf[off + 11:off + end]
-        for _ in n_sub:
+        a = ag  # the ground acceleration at the substep's start
+        for tau in ends:
             xe, xs, xb, ve, vs, vb = (
-                p00 * xe + p01 * xs + p02 * xb + p03 * ve + p04 * vs + p05 * vb + g0 * ag,
-                p10 * xe + p11 * xs + p12 * xb + p13 * ve + p14 * vs + p15 * vb + g1 * ag,
-                p20 * xe + p21 * xs + p22 * xb + p23 * ve + p24 * vs + p25 * vb + g2 * ag,
-                p30 * xe + p31 * xs + p32 * xb + p33 * ve + p34 * vs + p35 * vb + g3 * ag,
-                p40 * xe + p41 * xs + p42 * xb + p43 * ve + p44 * vs + p45 * vb + g4 * ag,
-                p50 * xe + p51 * xs + p52 * xb + p53 * ve + p54 * vs + p55 * vb + g5 * ag)
+                p00 * xe + p01 * xs + p02 * xb + p03 * ve + p04 * vs + p05 * vb + g0 * a + q0 * r,
+                p10 * xe + p11 * xs + p12 * xb + p13 * ve + p14 * vs + p15 * vb + g1 * a + q1 * r,
+                p20 * xe + p21 * xs + p22 * xb + p23 * ve + p24 * vs + p25 * vb + g2 * a + q2 * r,
+                p30 * xe + p31 * xs + p32 * xb + p33 * ve + p34 * vs + p35 * vb + g3 * a + q3 * r,
+                p40 * xe + p41 * xs + p42 * xb + p43 * ve + p44 * vs + p45 * vb + g4 * a + q4 * r,
+                p50 * xe + p51 * xs + p52 * xb + p53 * ve + p54 * vs + p55 * vb + g5 * a + q5 * r)
+            a = ag + r * tau  # ... and at its end
             ae = e0 * xe + e1 * xs + e2 * xb + e3 * ve + e4 * vs + e5 * vb
             as_ = s0 * xe + s1 * xs + s2 * xb + s3 * ve + s4 * vs + s5 * vb
-            ab = b0 * xe + b1 * xs + b2 * xb + b3 * ve + b4 * vs + b5 * vb + db * ag
+            ab = b0 * xe + b1 * xs + b2 * xb + b3 * ve + b4 * vs + b5 * vb + db * a
             if ae > pe or -ae > pe:
                 pe = ae if ae > 0.0 else -ae
             if as_ > ps or -as_ > ps:
@@ -402,8 +418,8 @@ class Kernel:
                 if i:
                     self._cache.insert(0, self._cache.pop(i))
                 return hc, st
-        phi, gamma = substep_map(self.params, h)
-        st = make_stepper(phi, gamma, self._rows, self._direct, self.params["substeps"])
+        phi, ga, gr = substep_map(self.params, h)
+        st = make_stepper(phi, ga, gr, self._rows, self._direct, self.params["substeps"], h)
         self._cache.insert(0, (h, st))
         del self._cache[self.CACHE_SIZE:]
         return h, st
@@ -416,7 +432,7 @@ class Kernel:
         try:
             hc, st = self._cached(h)
             probe = [1.0] * N_OUTPUTS  # every coefficient of the map reaches it
-            st(probe, 0, 1.0)
+            st(probe, 0, 1.0, 1.0)
             why = None if all(x - x == 0.0 for x in probe) else "its discrete map is not finite"
         except (ArithmeticError, ValueError) as err:  # e.g. h * A overflows
             why = f"its discrete map cannot be computed ({type(err).__name__}: {err})"

@@ -104,7 +104,8 @@ class Slave(Fmi2Slave):
         cls._VRS = {t: frozenset(vr for vr, v in enumerate(table) if v.type == t)
                     for t in (REAL, INTEGER, BOOLEAN)}
         cls._PARAMETERS = {vr: v.name for vr, v in enumerate(table) if v.causality == PARAMETER}
-        cls._INPUTS = [vr for vr, v in enumerate(table) if v.causality == INPUT]
+        cls._INPUTS = frozenset(vr for vr, v in enumerate(table)
+                                if v.causality == INPUT and v.type == REAL)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -209,7 +210,7 @@ class Slave(Fmi2Slave):
         self._stale = True
 
     def set_real(self, vrs, values):
-        if vrs == self._INPUTS:  # the per-step path: the inputs, in order
+        if self._INPUTS.issuperset(vrs):  # the per-step path: inputs only (Real, any state)
             v = self._v
             for vr, value in zip(vrs, values):
                 v[vr] = value

@@ -1,8 +1,12 @@
-"""A uniformly sampled record and its value at any time: the one sampler of the project.
+"""A uniformly sampled record, its value and its slope at any time: the one sampler of the
+project.
 
 The GroundMotionSource FMU plays a record through it, and ``isofmu run`` takes the structure's
-input from it too, so the SSP system (source FMU -> structure FMU) and ``isofmu run`` feed the
-structure the same numbers, bit for bit. Standard library only (ships inside the FMU).
+inputs from it too, so the SSP system (source FMU -> structure FMU) and ``isofmu run`` feed the
+structure the same numbers, bit for bit. Between samples the record is a line (first-order
+hold); ``slope_at`` gives that line's slope over the interval that starts at t, which is the
+structure FMU's ``ground_acceleration_slope`` for a communication step starting at t.
+Standard library only (ships inside the FMU).
 """
 
 import json
@@ -45,6 +49,21 @@ class Record:
             return 0.0
         a0 = self.accel[i]
         return a0 + (x - i) * (self.accel[i + 1] - a0)
+
+    def slope_at(self, t):
+        """The slope of the record over the interval that starts at t: (a_{k+1} - a_k) / dt
+        of the segment holding [t, t + dt) (a time within SNAP of a sample time starts that
+        sample's segment), and 0 from the last sample on and before the first."""
+        x = t / self.dt
+        k = round(x)
+        i = k if abs(x - k) <= SNAP else math.floor(x)
+        if i < 0 or i >= self.n - 1:
+            return 0.0
+        return (self.accel[i + 1] - self.accel[i]) / self.dt
+
+    def scaled(self, factor):
+        """The record with every sample multiplied by ``factor``."""
+        return Record(self.dt, [factor * a for a in self.accel], self.source)
 
     def to_json(self):
         """The record as shipped in an FMU's resources (values round-trip exactly)."""

@@ -8,6 +8,7 @@ from .structure_interface import VARIABLES
 from .variables import value_reference
 
 _INPUT = value_reference(VARIABLES, "ground_acceleration")
+_SLOPE = value_reference(VARIABLES, "ground_acceleration_slope")
 _OUTPUTS = value_reference(VARIABLES, kernel.OUTPUT_NAMES[0])  # contiguous, in kernel order
 _CALCULATED = value_reference(VARIABLES, "natural_frequency[1]")
 
@@ -43,16 +44,18 @@ class IsolatedStructureEquipment(runtime.Slave):
 
     def step(self, current_time, step_size):
         v = self._v
-        u = v[_INPUT]
-        if u - u != 0.0:  # NaN or +-inf (inf - inf is NaN)
-            return f"input ground_acceleration = {u!r} is not finite; the step is discarded"
+        u, r = v[_INPUT], v[_SLOPE]
+        if u - u != 0.0 or r - r != 0.0:  # NaN or +-inf (inf - inf is NaN)
+            name, x = ("ground_acceleration", u) if u - u != 0.0 else \
+                ("ground_acceleration_slope", r)
+            return f"input {name} = {x!r} is not finite; the step is discarded"
         k = self._kernel
         d = step_size - k.h
         if not (d <= k.h_tol and -d <= k.h_tol):  # also NaN: no stepper yet, or NaN h
             why = k.select(step_size)
             if why is not None:
                 return why
-        k.step(v, _OUTPUTS, u)
+        k.step(v, _OUTPUTS, u, r)
         return True
 
     def restore(self, state, parameters_changed):

@@ -38,7 +38,11 @@ def _physical(name, start, units, description):
 
 VARIABLES = (
     input_("ground_acceleration", *_ACCELERATION,
-           "a_g: ground acceleration (held over each communication step)"),
+           "a_g(t_n): ground acceleration at the start of the communication step"),
+    input_("ground_acceleration_slope", "m/s3", "Jerk",
+           "r: slope of the ground acceleration over the coming communication step, "
+           "a_g(t_n + tau) = a_g(t_n) + r tau (first-order hold, exact for a linearly "
+           "interpolated record); 0, the default: a_g held constant (zero-order hold)"),
     # -- Table 22.2 ----------------------------------------------------------------------------
     _physical("equipment.mass", 3000.0, _MASS, "m_e: mass of the equipment (Table 22.2)"),
     _physical("equipment.stiffness", 8.258e6, _STIFFNESS,
@@ -82,7 +86,7 @@ VARIABLES = (
            "a_s = x_s'' + a_g: absolute superstructure acceleration"),
     output("base.acceleration", *_ACCELERATION,
            "a_b = x_b'' + a_g: absolute base acceleration (fixed base: the ground acceleration "
-           "held over the step just completed)"),
+           "at the end of the step, a_g(t_n) + r h)"),
     output("structure.base_shear", *_FORCE,
            "V = k_s (x_s - x_b) + c_s (v_s - v_b) = -(m_s a_s + m_e a_e): force between "
            "superstructure and base mat"),

@@ -114,7 +114,7 @@ for _ in range({repeat}):
     step, buf = m._kernel.step, [0.0] * 15
     t0 = time.perf_counter()
     for u in a:
-        step(buf, 0, u)
+        step(buf, 0, u, 0.0)
     best_step = min(best_step, time.perf_counter() - t0)
 print(best_do / len(a) * 1e6, best_step / len(a) * 1e6)
 """
@@ -126,7 +126,7 @@ print(best_do / len(a) * 1e6, best_step / len(a) * 1e6)
 def numpy_loop_cost(a, repeat):
     from .fmu import kernel
     from .fmu.structure_interface import DEFAULTS
-    phi, gam = (np.array(x) for x in kernel.exact_map(dict(DEFAULTS), 0.02))
+    phi, gam, _ = (np.array(x) for x in kernel.exact_map(dict(DEFAULTS), 0.02))
     rows = np.array(kernel.output_rows(dict(DEFAULTS))[0])
 
     def loop():

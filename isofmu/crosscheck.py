@@ -144,7 +144,7 @@ def reference_response(params, accel, h, outputs=REFERENCE_OUTPUTS):
     p = dict(interface.DEFAULTS)
     p.update(params)
     kernel.validate(p)
-    phi, gamma = kernel.substep_map(p, h)
+    phi, gamma, _ = kernel.substep_map(p, h)  # the held input of the export: slope 0
     rows, direct = kernel.output_rows(p)
     index = {name: i for i, name in enumerate(interface.OUTPUT_NAMES)}
     picks = []

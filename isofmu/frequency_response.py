@@ -13,6 +13,8 @@ import numpy as np
 
 from . import expect, model, output
 from .closed_form import undamped_transmissibility
+from .fmu import sampler
+from .motion import step_inputs
 from .stats import fitted_amplitude
 
 
@@ -52,8 +54,9 @@ def simulate(scenario, runner, progress):
             n = harmonic_steps(fr, omega)
             h = duration / n
             t = np.arange(n + 1) * h
-            out = runner.run(fr.amplitude * np.sin(omega * t[:-1]), h, scenario.outputs,
-                             params=case.params, progress=progress)
+            motion = sampler.Record(h, (fr.amplitude * np.sin(omega * t)).tolist(), "harmonic")
+            out = runner.run(step_inputs(motion, t[:-1], scenario.input_hold), h,
+                             scenario.outputs, params=case.params, progress=progress)
             window = t >= fr.settle
             for i, name in enumerate(scenario.outputs):
                 rows[name].append(fitted_amplitude(t[window], out[window, i], omega) /

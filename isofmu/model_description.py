@@ -14,6 +14,7 @@ from xml.etree import ElementTree as ET
 #: unit -> base-unit exponents (FMI 2.0 UnitDefinitions)
 UNIT_DEFINITIONS = {
     "kg": {"kg": 1}, "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
+    "m/s3": {"m": 1, "s": -3},
     "N": {"kg": 1, "m": 1, "s": -2}, "N/m": {"kg": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1},
     "rad/s": {"rad": 1, "s": -1}, "s": {"s": 1}, "1": {},
 }

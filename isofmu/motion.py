@@ -90,6 +90,19 @@ def kanai_tajimi(s0, omega_g, zeta_g, duration, dt, seed, envelope=None):
                   f"zeta_g {zeta_g:g}, seed {seed}", description="kanai_tajimi")
 
 
+#: how the input varies over a communication step: "linear" (first-order hold: the record's
+#: line, sent as ground_acceleration and ground_acceleration_slope) or "zero" (held; the FMU's
+#: behaviour for a master that sends no slope)
+HOLDS = ("linear", "zero")
+
+
+def _sampler(record):
+    """The record as the one sampler of the project plays it (``isofmu.fmu.sampler``)."""
+    if isinstance(record, sampler.Record):
+        return record
+    return sampler.Record(record.dt, record.accel.tolist(), record.source)
+
+
 def input_at(record, times):
     """The ground acceleration at communication points, by the one sampler the
     GroundMotionSource FMU plays records with (``isofmu.fmu.sampler``): the sample itself at a
@@ -97,5 +110,27 @@ def input_at(record, times):
     interpolation between samples, 0 after the record's end (the scenario refuses times past
     the end unless it pads with zeros). So ``isofmu run`` and the SSP system feed the structure
     the same numbers, bit for bit."""
-    at = sampler.Record(record.dt, record.accel.tolist(), record.source).at
+    at = _sampler(record).at
     return np.array([at(float(t)) for t in times])
+
+
+def step_inputs(record, times, hold):
+    """The FMU's inputs for the communication steps starting at ``times``: the record's value
+    there (zero hold), or rows (value, slope of the record's line over the interval starting
+    there) for a first-order hold -- exact when the step is the record's dt or divides it."""
+    rec = _sampler(record)
+    if hold == "zero":
+        return np.array([rec.at(float(t)) for t in times])
+    return np.array([(rec.at(float(t)), rec.slope_at(float(t))) for t in times]).reshape(-1, 2)
+
+
+def resample(record, step):
+    """The record at the times k * step up to its end, by the one sampler's linear
+    interpolation (the PGA and any sample between the new points can be lost: the caller says
+    so)."""
+    n = int(math.floor(record.duration / step * (1 + 1e-12))) + 1
+    times = np.round(np.arange(n) * step, 12)
+    note = (f"resampled from dt = {record.dt!r} s to {step!r} s by linear interpolation "
+            f"({len(record.time)} -> {n} samples)")
+    return Record(times, input_at(record, times), step, record.source, record.units,
+                  record.description, record.scale, record.notes + [note])

@@ -107,8 +107,10 @@ class FmuRunner:
             raise FmuError(err.function, err.status, list(self.messages)) from None
 
     def run(self, accel, step, outputs, params=None, start_time=0.0, progress=None):
-        """Drive a fresh run with ``accel[n]`` held over step n; returns an array of shape
-        (len(accel) + 1, len(outputs)): the outputs at t_0 and after every step.
+        """Drive a fresh run; returns an array of shape (len(accel) + 1, len(outputs)): the
+        outputs at t_0 and after every step. ``accel``: the ground acceleration at the start of
+        each step, held over it (zero-order hold), or rows (a_g, slope) of a first-order hold
+        (the FMU's ground_acceleration and ground_acceleration_slope).
         ``progress(k)`` is called after every k more steps."""
         n, m = len(accel), len(outputs)
         out_vrs = (fmi2ValueReference * m)(*[self.vr(o) for o in outputs])
@@ -132,17 +134,22 @@ class FmuRunner:
         return np.array(self.fmu.getReal([self.vr(tracked[o]) for o in outputs]))
 
     def _drive(self, accel, step, params, start_time, progress, record):
-        n = len(accel)
+        inputs = np.asarray(accel, dtype=float)
+        inputs = inputs.reshape(len(inputs), -1)  # one row of input values per step
+        n, k = inputs.shape
+        names = ("ground_acceleration", "ground_acceleration_slope")[:k]
         self.initialize(params, start_time, start_time + n * step)
-        in_vr = (fmi2ValueReference * 1)(self.vr("ground_acceleration"))
-        value = (fmi2Real * 1)()
+        in_vr = (fmi2ValueReference * k)(*[self.vr(name) for name in names])
+        value = (fmi2Real * k)()
         set_real, do_step = self._raw["fmi2SetReal"], self._raw["fmi2DoStep"]
         comp = self.fmu.component
         if record is not None:
             record(0)
-        for i, u in enumerate(np.asarray(accel, dtype=float).tolist()):
-            value[0] = u
-            set_real(comp, in_vr, 1, value)
+        for i, row in enumerate(inputs.tolist()):
+            value[:] = row
+            status = set_real(comp, in_vr, k, value)
+            if status > 1:
+                raise FmuError("fmi2SetReal", status, list(self.messages))
             status = do_step(comp, start_time + i * step, step, 1)
             if status > 1:
                 raise FmuError("fmi2DoStep", status, list(self.messages))

@@ -90,6 +90,7 @@ class Scenario:
     expectations: list = field(default_factory=list)
     frequency_response: FrequencyResponse = None
     sweep: dict = None        # the raw [sweep] table; isofmu.sweep validates it
+    input_hold: str = "linear"  # motion.HOLDS: the input's shape over a communication step
 
 
 # ----------------------------------------------------------------------------------------------
@@ -345,7 +346,8 @@ def _scaled(chk, table, where, rec):
 
 TOP_KEYS = {"scenario", "model", "ground_motion", "simulation", "case", "expect",
             "frequency_response", "sweep"}
-SIMULATION_KEYS = {"stop_time", "step", "integrator", "substeps", "outputs"}
+SIMULATION_KEYS = {"stop_time", "step", "integrator", "substeps", "outputs", "input_hold",
+                   "resample"}
 EXPECT_KEYS = {"case", "output", "stat", "min", "max", "after", "why"}
 STATS = {"peak", "peak_time", "rms", "steady_amplitude", "transmissibility_max_error"}
 
@@ -370,6 +372,8 @@ def load(path):
     else:
         scenario = _time_history_scenario(chk, data, sim, path, name, description, cases,
                                           outputs)
+    scenario.input_hold = chk.string(sim, "[simulation]", "input_hold", "linear",
+                                     choices=set(motion.HOLDS))
     if "sweep" in data:
         scenario.sweep = chk.table(data, "top level", "sweep")
     scenario.expectations = _expectations(chk, data, scenario)
@@ -460,6 +464,7 @@ def _time_history_scenario(chk, data, sim, path, name, description, cases, outpu
         raise chk.error("top level", "missing [ground_motion] table")
     rec, info, pad = ground_motion(chk, chk.table(data, "top level", "ground_motion"))
     step = chk.number(sim, "[simulation]", "step", rec.dt, positive=True)
+    rec = _sampled_for(chk, sim, rec, step, info)
     stop = chk.number(sim, "[simulation]", "stop_time", float(rec.time[-1]), positive=True)
     if stop > rec.time[-1] + 1e-9 * rec.dt and not pad:
         raise chk.error(f"[simulation] stop_time = {stop!r}",
@@ -477,6 +482,34 @@ def _time_history_scenario(chk, data, sim, path, name, description, cases, outpu
         raise chk.error(f"[simulation] stop_time = {stop!r}",
                         f"is not a whole number of steps of {step!r} s")
     return Scenario(path, name, description, cases, outputs, step, n * step, rec, info)
+
+
+def _sampled_for(chk, sim, rec, step, info):
+    """The motion as the steps of ``step`` see it. A step equal to the motion's dt, or dt/m for
+    a whole m, sees every sample (the first-order hold interpolates linearly in between); any
+    other step would drop or shift samples, so it is refused unless [simulation] resample =
+    true, which resamples the motion at the step by linear interpolation (said in the notes)."""
+    resample = sim.get("resample", False)
+    if not isinstance(resample, bool):
+        raise chk.error(f"[simulation] resample = {resample!r}", "expected true or false")
+    ratio = rec.dt / step
+    m = round(ratio)
+    if m >= 1 and abs(ratio - m) <= 1e-9 * ratio:
+        return rec
+    if not resample:
+        raise chk.error(f"[simulation] step = {step!r}",
+                        f"the ground motion is sampled at dt = {rec.dt!r} s; a step must be dt "
+                        "or dt/m for a whole m (then the record is interpolated linearly in "
+                        "between), or set [simulation] resample = true to resample the motion "
+                        "at the step (linear interpolation; samples between the new points "
+                        "are not seen)")
+    resampled = motion.resample(rec, step)
+    info["resampled"] = {"from_dt_s": rec.dt, "to_dt_s": step, "samples": len(resampled.time),
+                         "method": "linear interpolation at the step; samples between the new "
+                                   "points are not seen",
+                         "pga_m_s2": resampled.pga}
+    info["notes"] = list(resampled.notes)
+    return resampled
 
 
 def _expectations(chk, data, scenario):

@@ -29,7 +29,7 @@ from .fmufile import fmu_info
 from .model import OUTPUT_UNITS
 from .output import Staging, save_figure, strict_json, write_text
 from .progress import Progress
-from .motion import input_at
+from .motion import step_inputs
 from .scenario import MODEL_KEYS, ScenarioError, model_layer, resolve_parameters
 
 PARTIAL = "sweep.partial.csv"
@@ -388,7 +388,7 @@ def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
     peaks = read_partial(partial, fp, points, len(outputs)) if resume else {}
     todo = [p for p in points if p.index not in peaks]
     n = int(round(scenario.stop_time / scenario.step))
-    accel = input_at(scenario.motion, np.arange(n) * scenario.step)
+    accel = step_inputs(scenario.motion, np.arange(n) * scenario.step, scenario.input_hold)
     workers = workers or os.cpu_count() or 1
 
     def execute(on_result):

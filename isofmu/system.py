@@ -1,14 +1,15 @@
 """The isolated building as one block of a system: an SSP 1.0 file (System Structure and
-Parameterization) in which GroundMotionSource.ground_acceleration drives
-IsolatedStructureEquipment.ground_acceleration, and two hosts that run it.
+Parameterization) in which GroundMotionSource's ground_acceleration and its slope drive the
+inputs of the same names of IsolatedStructureEquipment (a first-order hold of the record, as
+``isofmu run`` gives it), and two hosts that run it.
 
 ``write_ssp(dir)`` writes ``<dir>/isolated_building.ssp``: a zip holding ``SystemStructure.ssd``
 and ``resources/GroundMotionSource.fmu``, ``resources/IsolatedStructureEquipment.fmu``. The SSD
 holds, as SSP 1.0 prescribes and as libcosim's SSP loader reads them:
 
 * the two components with typed connectors (``<ssc:Real unit=.../>``; libcosim requires the
-  type): the source's output, the structure's input and all its outputs;
-* the connection;
+  type): the source's outputs, the structure's inputs and all its outputs;
+* the connections (``CONNECTED``);
 * a parameter set bound inline to each component (names are the FMU's variable names): the
   source's ``scale`` = 3.4155 / 3.417 (the Handbook's PGA over the record's), the structure's
   Table 22.2 parameters, ``fixed_base`` = false, ``integrator`` = 1 (exact);
@@ -28,7 +29,10 @@ Hosts (both Jacobi: every component steps from t_n with the inputs set from outp
   which is True for the string "false"), and ``default_experiment`` reads the times. Its result
   holds the connectors only, one row per step, the values after the step labelled with the
   step's start time and no row for the start time; its inputs start at 0.0 instead of the
-  connected output's initial value (harmless here: the record starts at rest).
+  connected output's initial value, so its first step sees neither the record's first value
+  (0 here: the record starts at rest) nor its first slope (-0.7 m/s3): its response differs
+  from ``isofmu run``'s by the response to that first 0.02 s segment (about 2e-4 of the peaks
+  of El Centro). libcosim initialises the connections and matches ``isofmu run`` bit for bit.
 """
 
 import zipfile
@@ -48,6 +52,9 @@ SYSTEM_NAME = "isolated_building"
 SOURCE, STRUCTURE = "ground", "building"  # component (instance) names
 SOURCE_FMU, STRUCTURE_FMU = (f"{d.model_name}.fmu" for d in (fmus.SOURCE, fmus.STRUCTURE))
 HANDBOOK_PGA = 3.4155  # m/s2 (341.55 gal, sec. 22.3.4)
+#: the source's outputs wired to the structure's inputs of the same name: the record's value
+#: and its slope over the coming step (a first-order hold, as ``isofmu run`` gives it)
+CONNECTED = ("ground_acceleration", "ground_acceleration_slope")
 #: the structure FMU's default experiment (the El Centro record at its sample interval)
 START, STOP, STEP = (interface.DEFAULT_EXPERIMENT[k] for k in ("startTime", "stopTime",
                                                                "stepSize"))
@@ -127,9 +134,10 @@ def system_structure(source_fmu, structure_fmu, scale=None, start=START, stop=ST
     src_conn = [(n, c, t, u) for n, c, t, u in src_vars if c == "output"]
     str_conn = [(n, c, t, u) for n, c, t, u in str_vars if c in ("input", "output")]
     src_names = {n for n, *_ in src_vars}
-    if "ground_acceleration" not in src_names or not any(
-            n == "ground_acceleration" and c == "input" for n, c, *_ in str_vars):
-        raise ValueError("the FMUs lack the ground_acceleration output/input")
+    for name in CONNECTED:
+        if name not in src_names or not any(n == name and c == "input"
+                                            for n, c, *_ in str_vars):
+            raise ValueError(f"the FMUs lack the {name} output/input")
 
     root = ET.Element(_q("ssd:SystemStructureDescription"), name=SYSTEM_NAME, version="1.0",
                       generationTool="isofmu.system",
@@ -147,9 +155,9 @@ def system_structure(source_fmu, structure_fmu, scale=None, start=START, stop=ST
                "Equipment on a superstructure on a base mat on elastomeric bearings "
                "(Table 22.2 parameters, exact integrator)")
     connections = ET.SubElement(system, _q("ssd:Connections"))
-    ET.SubElement(connections, _q("ssd:Connection"), startElement=SOURCE,
-                  startConnector="ground_acceleration", endElement=STRUCTURE,
-                  endConnector="ground_acceleration")
+    for name in CONNECTED:
+        ET.SubElement(connections, _q("ssd:Connection"), startElement=SOURCE,
+                      startConnector=name, endElement=STRUCTURE, endConnector=name)
 
     used = sorted({u for *_, u in src_conn + str_conn if u})
     defs = {**src_units, **str_units}

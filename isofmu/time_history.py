@@ -8,9 +8,18 @@ import numpy as np
 
 from . import expect, output
 from .model import OUTPUT_UNITS, PEAK_OUTPUTS
-from .motion import input_at
+from .motion import input_at, step_inputs
 from .scenario import ScenarioError
 from .stats import fitted_amplitude, peak
+
+#: what the FMU is given over each communication step, by [simulation] input_hold
+INPUT_TEXT = {
+    "linear": "first-order hold: the motion's line over each step (ground_acceleration at its "
+              "start and ground_acceleration_slope), the exact response to the linearly "
+              "interpolated record (exact integrator) or textbook Newmark-beta",
+    "zero": "zero-order hold: the motion's value at the start of each step, held over it "
+            "(ground_acceleration only, as a master that sends no slope)"}
+
 
 def steps(scenario):
     return int(round(scenario.stop_time / scenario.step))
@@ -30,7 +39,7 @@ def check(scenario):
 
 
 class Result:
-    """The communication times, the ground acceleration held over each step and
+    """The communication times, the ground acceleration the FMU saw at them and
     {case: {output: values}} of one run."""
 
     def __init__(self, times, ground, series):
@@ -40,14 +49,17 @@ class Result:
 def simulate(scenario, runner, progress):
     n = steps(scenario)
     times = np.round(np.arange(n + 1) * scenario.step, 12)  # 0.06, not 0.06000000000000001
-    u = input_at(scenario.motion, times[:-1])
+    inputs = step_inputs(scenario.motion, times[:-1], scenario.input_hold)
     # the FMU's running peaks are recorded for every case (summary.json: fmu_running_peaks)
     names = scenario.outputs + [o for o in PEAK_OUTPUTS if o not in scenario.outputs]
     series = {}
     for case in scenario.cases:
-        out = runner.run(u, scenario.step, names, params=case.params, progress=progress)
+        out = runner.run(inputs, scenario.step, names, params=case.params, progress=progress)
         series[case.name] = {name: out[:, i] for i, name in enumerate(names)}
-    ground = np.append(u, u[-1])  # the value held over each step (last one repeated)
+    if scenario.input_hold == "zero":  # the value held over each step (last one repeated)
+        ground = np.append(inputs, inputs[-1])
+    else:  # the record's line: its value at every communication point
+        ground = input_at(scenario.motion, times)
     return Result(times, ground, series)
 
 
@@ -77,8 +89,8 @@ def write(scenario, out_dir, result, summary):
     """The case CSVs, and the time history's part of the summary; returns the files."""
     summary["simulation"] = {"step_s": scenario.step, "stop_time_s": scenario.stop_time,
                              "steps": steps(scenario),
-                             "input": "linear interpolation of the motion at each "
-                                      "communication point, held over the step"}
+                             "input_hold": scenario.input_hold,
+                             "input": INPUT_TEXT[scenario.input_hold]}
     summary["ground_motion"] = dict(scenario.motion_info)
     times, files = result.times, []
     for case in scenario.cases:

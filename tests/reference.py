@@ -77,9 +77,38 @@ def foh_response(M, K, C, accel, h):
     return x, v, -(np.linalg.solve(M, (C @ v.T + K @ x.T))).T
 
 
-def newmark_response(M, K, C, accel, h, gamma=0.5, beta=0.25, substeps=1):
-    """Textbook Newmark-beta (Chopra, Table 5.4.2 style) with the load -M r accel[n] held over
-    each communication step, and the acceleration recomputed from equilibrium at its start."""
+def newmark_response(M, K, C, samples, h, gamma=0.5, beta=0.25, substeps=1):
+    """Textbook Newmark-beta for linear systems (Chopra, Dynamics of Structures, Table 5.4.2):
+    the ground acceleration ``samples[k]`` at t = k h, linear in between; the load
+    p = -M r a_g(t) at every (sub)step point; a_0 from equilibrium at t = 0, then per (sub)step
+    the effective-stiffness solve for the acceleration at its end, which the next step starts
+    from. Returns x, v and the absolute accelerations at the sample times."""
+    n = len(M)
+    r = np.ones(n)
+    hs = h / substeps
+    x, v = np.zeros(n), np.zeros(n)
+    a = np.linalg.solve(M, -M @ r * samples[0] - C @ v - K @ x)
+    xs, vs = [x.copy()], [v.copy()]
+    keff = M + gamma * hs * C + beta * hs**2 * K
+    for k in range(len(samples) - 1):
+        for j in range(1, substeps + 1):
+            ag = samples[k] + (samples[k + 1] - samples[k]) * j / substeps
+            x_pred = x + hs * v + (0.5 - beta) * hs**2 * a
+            v_pred = v + (1 - gamma) * hs * a
+            a = np.linalg.solve(keff, -M @ r * ag - C @ v_pred - K @ x_pred)
+            x = x_pred + beta * hs**2 * a
+            v = v_pred + gamma * hs * a
+        xs.append(x.copy())
+        vs.append(v.copy())
+    x, v = np.array(xs), np.array(vs)
+    return x, v, -(np.linalg.solve(M, (C @ v.T + K @ x.T))).T
+
+
+def newmark_held_response(M, K, C, accel, h, gamma=0.5, beta=0.25, substeps=1):
+    """Newmark-beta for a staircase input (a zero-order hold: what the FMU integrates for a
+    master that sends no slope): over communication step n the load -M r accel[n] at both ends
+    of every substep, and the acceleration at the step's start recomputed from equilibrium with
+    the newly held value (the input jumps there)."""
     n = len(M)
     r = np.ones(n)
     hs = h / substeps
@@ -100,3 +129,27 @@ def newmark_response(M, K, C, accel, h, gamma=0.5, beta=0.25, substeps=1):
         vs.append(v.copy())
     x, v = np.array(xs), np.array(vs)
     return x, v, -(np.linalg.solve(M, (C @ v.T + K @ x.T))).T
+
+
+def opensees_response(p, samples, dt, fixed_base=False, step=None):
+    """OpenSeesPy's Newmark-beta (1/2, 1/4) response of the same model to the record
+    ``samples`` at dt (linear between samples), every ``step`` (default dt): (time, x (e, s, b),
+    absolute a (e, s, b)). OpenSeesPy loads only with LD_LIBRARY_PATH naming its libraries, so
+    it runs in a separate process (tests/opensees_model.py)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from importlib.util import find_spec
+    from pathlib import Path
+    lib = Path(find_spec("openseespylinux").origin).parent / "lib"
+    env = dict(os.environ, LD_LIBRARY_PATH=f"{lib}:{os.environ.get('LD_LIBRARY_PATH', '')}")
+    job = {"params": p, "samples": [float(a) for a in samples], "dt": dt,
+           "fixed_base": fixed_base, "step": step or dt}
+    run = subprocess.run([sys.executable, str(Path(__file__).with_name("opensees_model.py"))],
+                         input=json.dumps(job), capture_output=True, text=True, env=env,
+                         timeout=600)
+    if run.returncode != 0:
+        raise RuntimeError(f"OpenSees failed: {run.stderr.strip()[-2000:]}")
+    out = json.loads(run.stdout[run.stdout.index("{"):])
+    return np.array(out["time"]), np.array(out["x"]), np.array(out["a"])

@@ -9,7 +9,7 @@ from scipy.linalg import eigh
 
 from helpers import simulate
 from isofmu.fmu.structure_interface import CALCULATED
-from reference import (TABLE_22_2, damped_transmissibility, foh_response, mck, newmark_response,
+from reference import (TABLE_22_2, damped_transmissibility, foh_response, mck, newmark_held_response,
                        zoh_response)
 
 ACCELS = ["equipment.acceleration", "structure.acceleration", "base.acceleration"]
@@ -134,7 +134,7 @@ def test_el_centro_newmark_equals_textbook_loop(fmu_path, elcentro, substeps):
     t, a = elcentro
     res = simulate(fmu_path, t, a, 0.02, integrator=2, substeps=substeps)
     M, K, C = mck()
-    x, v, acc = newmark_response(M, K, C, a[:-1], 0.02, substeps=substeps)
+    x, v, acc = newmark_held_response(M, K, C, a[:-1], 0.02, substeps=substeps)
     compare(res, x, v, acc)
 
 

@@ -102,5 +102,5 @@ def test_a_million_steps_with_flat_memory(fmu_path, unzipped):
     host = kernel.Kernel({}).stepper(0.02)
     state = [0.0] * kernel.N_OUTPUTS
     for i in range(n):
-        host(state, 0, accel[i % every])
+        host(state, 0, accel[i % every], 0.0)
     assert np.array_equal(samples[-1], state)

@@ -37,14 +37,16 @@ def test_source_fmu_validates_and_its_description_is_complete(source_fmu, elcent
     got = {n: (sv.get("causality"), sv.get("variability"), sv.find("Real").get("unit"))
            for n, sv in svs.items()}
     assert got == {"ground_acceleration": ("output", "continuous", "m/s2"),
+                   "ground_acceleration_slope": ("output", "continuous", "m/s3"),
                    "scale": ("parameter", "fixed", "1"),
                    "peak_ground_acceleration": ("calculatedParameter", "fixed", "m/s2"),
                    "record_end_time": ("calculatedParameter", "fixed", "s")}
     assert float(svs["scale"].find("Real").get("start")) == 1.0
     ms = md.find("ModelStructure")
-    assert [(u.get("index"), u.get("dependencies")) for u in ms.find("Outputs")] == [("1", "")]
+    assert [(u.get("index"), u.get("dependencies")) for u in ms.find("Outputs")] == [
+        ("1", ""), ("2", "")]
     assert [(u.get("index"), u.get("dependencies")) for u in ms.find("InitialUnknowns")] == [
-        ("1", "2"), ("3", "2"), ("4", "")]
+        ("1", "3"), ("2", "3"), ("4", "3"), ("5", "")]
     de = md.find("DefaultExperiment").attrib
     assert (float(de["startTime"]), float(de["stopTime"]), float(de["stepSize"])) == \
         (0.0, 53.76, 0.02)
@@ -59,7 +61,8 @@ def test_source_code_runs_on_the_standard_library_alone(source_fmu, tmp_path):
         f"m = s.{SOURCE.model_name}(instance_name='x', resources=sys.argv[1]);"
         "m.setup_experiment(0.0); m.enter_initialization_mode(); m.exit_initialization_mode();"
         "assert m.do_step(0.0, 0.02);"
-        "assert m.get_real([0, 2, 3]) == [-0.014, 3.417, 53.76], m.get_real([0, 2, 3]);",
+        "assert m.get_real([0, 3, 4]) == [-0.014, 3.417, 53.76], m.get_real([0, 3, 4]);"
+        "assert m.get_real([1]) == [(-0.108 - -0.014) / 0.02], m.get_real([1]);",
         forbidden=("numpy", "scipy", "isofmu"))
 
 
@@ -78,11 +81,17 @@ def test_source_output_is_the_record_at_the_communication_point(source_fmu, elce
     path, _ = source_fmu
     t, a = elcentro
     r = fmpy.simulate_fmu(str(path), stop_time=54.0, output_interval=0.01,
-                          start_values={"scale": 2.0}, output=["ground_acceleration"])
+                          start_values={"scale": 2.0},
+                          output=["ground_acceleration", "ground_acceleration_slope"])
     y = r["ground_acceleration"]
     assert np.array_equal(y[0:5378:2], 2.0 * a)  # at the samples: exactly
     assert np.max(np.abs(y[1:5376:2] - (a[:-1] + a[1:]))) <= 1e-12  # midpoints, scale 2
     assert np.all(y[5377:] == 0.0)  # after the record's end
+    # the slope over the interval starting at each point: its segment's, of the scaled record
+    slope = r["ground_acceleration_slope"]
+    segment = (2.0 * a[1:] - 2.0 * a[:-1]) / 0.02
+    assert np.array_equal(slope[0:5376:2], segment) and np.array_equal(slope[1:5376:2], segment)
+    assert np.all(slope[5376:] == 0.0)  # from the last sample on
     # the value at the start time in initialisation mode and after it; then t + h after a step
     slave, vr = _slave(path)
     slave.setupExperiment(startTime=2.14)

@@ -1,10 +1,13 @@
 """Drop-in proof, system level: IsolatedStructureEquipment as one block of an SSP 1.0 system,
 driven by a second FMU (GroundMotionSource) instead of by a master that feeds the record.
 
-The system (isofmu.system: ground.ground_acceleration -> building.ground_acceleration, the
-source's scale set to the Handbook's PGA by the SSP's parameter set) runs in two SSP hosts:
-libcosim's SSP loader and fmpy's simulate_ssp. Both must reproduce ``isofmu run``'s "isolated"
-case of scenarios/elcentro_isolated_vs_fixed.toml to 1e-9 of each output's peak.
+The system (isofmu.system: the source's ground_acceleration and its slope -> the building's
+inputs of the same names, a first-order hold; the source's scale set to the Handbook's PGA by the
+SSP's parameter set) runs in two SSP hosts. libcosim's SSP loader reproduces ``isofmu run``'s
+"isolated" case of scenarios/elcentro_isolated_vs_fixed.toml to 1e-9 of each output's peak
+(measured: bit for bit). fmpy's simulate_ssp starts every input at 0 instead of the connected
+output's value, so its first step sees no slope; it reproduces the FMU driven with isofmu run's
+inputs but that first row, to 1e-9.
 """
 
 import json
@@ -41,6 +44,21 @@ def scenario_run(fmu_path, tmp_path_factory):
     rows = np.loadtxt(out / "isolated.csv", delimiter=",", skiprows=1)
     summary = json.loads((out / "summary.json").read_text())
     return rows, summary
+
+
+@pytest.fixture(scope="module")
+def fmpy_inputs_run(fmu_path):
+    """The building driven by isofmu run's inputs (value and slope at t_0 .. t_{N-1}) except
+    at t_0, where fmpy's SSP master gives 0 and 0: the isolated case's outputs (OUTPUTS)."""
+    from isofmu.motion import step_inputs
+    from isofmu.runner import FmuRunner
+    from isofmu.scenario import load
+    sc = load(SCENARIO)
+    n = int(round(sc.stop_time / sc.step))
+    inputs = step_inputs(sc.motion, np.arange(n) * sc.step, "linear")
+    inputs[0] = 0.0
+    with FmuRunner(fmu_path) as r:
+        return r.run(inputs, sc.step, OUTPUTS, params=sc.cases[0].params)
 
 
 @pytest.fixture(scope="module")
@@ -97,21 +115,25 @@ def test_fmpy_simulate_ssp_alone_ignores_the_ssd_parameters(ssp):
 
 # -- the two hosts against isofmu run ----------------------------------------------------------
 
-def test_fmpy_ssp_matches_the_scenario_runner(ssp, scenario_run, ground_input):
+def test_fmpy_ssp_matches_the_scenario_runner(ssp, scenario_run, ground_input,
+                                              fmpy_inputs_run):
     rows, summary = scenario_run
     got = system.run_fmpy(ssp)  # rows at t_1 .. t_N (fmpy records none at t_0)
     n = len(rows) - 1
     assert np.allclose(got["time"], rows[1:, 0], rtol=0, atol=1e-12)
-    errors = agreement(got, rows[1:])
+    expected = np.column_stack([rows[1:, 0], fmpy_inputs_run[1:]])
+    errors = agreement(got, expected)
     assert max(errors.values()) <= RTOL, errors
-    # the source's output after step n is the record at t_{n+1}: what isofmu run holds next
+    # ... and isofmu run's own result but for the response to the record's first segment
+    assert max(agreement(got, rows[1:]).values()) <= 1e-3
+    # the source's output after step n is the record at t_{n+1}: what isofmu run feeds next
     g = got[f"{system.SOURCE}.ground_acceleration"]
     assert np.max(np.abs(g[:n - 1] - ground_input[1:])) <= 1e-12 * HANDBOOK_PGA
     assert np.max(np.abs(g)) == pytest.approx(HANDBOOK_PGA, rel=1e-15)
     for name in OUTPUTS:
         y = got[f"{system.STRUCTURE}.{name}"]
         peak = summary["cases"]["isolated"]["peaks"][name]
-        assert abs(np.max(np.abs(y)) - peak["peak"]) <= RTOL * peak["peak"]
+        assert abs(np.max(np.abs(y)) - peak["peak"]) <= 1e-3 * peak["peak"]
 
 
 def test_libcosim_ssp_matches_the_scenario_runner(ssp, scenario_run, ground_input, capfd):

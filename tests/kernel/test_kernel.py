@@ -8,7 +8,7 @@ from scipy.linalg import eigh, expm
 
 from isofmu.fmu import kernel
 from isofmu.fmu import structure_interface as interface
-from reference import TABLE_22_2, mck, newmark_response, state_space, zoh_response
+from reference import TABLE_22_2, mck, newmark_held_response, state_space, zoh_response
 
 
 def params(**overrides):
@@ -48,7 +48,7 @@ def test_exact_map_is_the_zoh_discretisation(h, fixed_base):
     rng = np.random.default_rng(1)
     accel = rng.normal(size=40)
     x, v, _ = zoh_response(M, K, C, accel, h)
-    phi, gam = kernel.exact_map(params(fixed_base=fixed_base), h)
+    phi, gam, _ = kernel.exact_map(params(fixed_base=fixed_base), h)
     z = np.zeros(6)
     n = len(M)
     idx = list(range(n)) + [3 + i for i in range(n)]
@@ -64,8 +64,8 @@ def test_exact_map_is_the_zoh_discretisation(h, fixed_base):
 def test_newmark_map_matches_textbook_loop(gamma, beta):
     M, K, C = mck()
     accel = np.sin(np.arange(30) * 0.3)
-    x, v, _ = newmark_response(M, K, C, accel, 0.02, gamma, beta)
-    phi, gam = kernel.newmark_map(params(newmark_gamma=gamma, newmark_beta=beta), 0.02)
+    x, v, _ = newmark_held_response(M, K, C, accel, 0.02, gamma, beta)
+    phi, gam, _ = kernel.newmark_map(params(newmark_gamma=gamma, newmark_beta=beta), 0.02)
     z = np.zeros(6)
     for u in accel:
         z = np.array(phi) @ z + np.array(gam) * u
@@ -83,7 +83,7 @@ def test_stepper_writes_outputs_and_peaks():
     accel = np.cos(np.arange(50) * 0.2) * 3.0
     x, v, a = zoh_response(M, K, C, np.repeat(accel, 4), 0.005)  # the substeps, exactly
     for u in accel:
-        step(buf, 0, float(u))
+        step(buf, 0, float(u), 0.0)
     scale = np.max(np.abs(a))
     assert np.allclose(buf[6:9], a[-1], atol=1e-9 * scale, rtol=0)
     assert np.allclose(buf[11:14], np.max(np.abs(a), axis=0), atol=1e-9 * scale, rtol=0)
@@ -136,7 +136,7 @@ def test_undamped_and_unrestrained_systems_discretise():
     p = params(**{"equipment.damping": 0.0, "structure.damping": 0.0,
                   "bearing.damping": 0.0, "bearing.stiffness": 0.0})
     assert kernel.natural_frequencies(p)[0] == pytest.approx(0.0, abs=1e-6)
-    phi, gam = kernel.exact_map(p, 0.02)
+    phi, gam, _ = kernel.exact_map(p, 0.02)
     M, K, C = mck(p)
     A, B = state_space(M, K, C)
     aug = np.zeros((7, 7))

@@ -97,7 +97,7 @@ def energy_coordinates(p, phi):
 @settings(FAST, max_examples=200)
 @given(p=physical_parameters(), h=STEP)
 def test_exact_map_equals_scipy_expm(p, h):
-    phi, gamma = kernel.exact_map(p, h)
+    phi, gamma, _ = kernel.exact_map(p, h)
     a, b = state_space(p)
     aug = np.zeros((7, 7))
     aug[:6, :6], aug[:6, 6] = a * h, b * h
@@ -124,7 +124,7 @@ def test_undamped_free_vibration_conserves_energy(p, h, integrator, seed):
     n = 1000
     tol = 1e-9 if h <= 0.1 else max(1e-9, 32 * n * EPS * kappa(p, h))
     for i in range(1, n + 1):
-        step(buf, 0, 0.0)
+        step(buf, 0, 0.0, 0.0)
         if i % 100 == 0:
             drift = abs(energy(p, buf[:6]) - e0) / e0
             assert drift <= tol, (i, drift, tol)
@@ -139,7 +139,7 @@ def test_damped_response_stays_bounded(p, h, integrator, seed):
     to the map's round-off, and the stepper's states, run for 300 steps, never exceed the
     initial energy by more than that round-off."""
     p = dict(p, integrator=integrator)
-    phi, _ = kernel.substep_map(p, h)
+    phi, _, _ = kernel.substep_map(p, h)
     per_step = 8 * EPS * kappa(p, h)  # the worst case found: 2.2 eps kappa per step
     # the norm can exceed 1 by round-off in its least-damped direction: 11 eps kappa found
     assert np.linalg.norm(energy_coordinates(p, phi), 2) <= 1.0 + max(1e-12, 64 * EPS *
@@ -151,7 +151,7 @@ def test_damped_response_stays_bounded(p, h, integrator, seed):
     n = 300
     bound = e0 * (1.0 + max(1e-9, n * per_step))
     for _ in range(n):
-        step(buf, 0, 0.0)
+        step(buf, 0, 0.0, 0.0)
         assert all(math.isfinite(x) for x in buf)
         assert energy(p, buf[:6]) <= bound
 
@@ -166,6 +166,6 @@ def test_newmark_family_is_unconditionally_stable(p, h, gamma, beta_over, subste
     decays, so only the average-acceleration method is held to the energy bound above.)"""
     p = dict(p, integrator=2, newmark_gamma=gamma, newmark_beta=gamma / 2 + beta_over,
              substeps=substeps)
-    phi, _ = kernel.substep_map(p, h)  # one internal step of h / substeps
+    phi, _, _ = kernel.substep_map(p, h)  # one internal step of h / substeps
     rho = max(abs(np.linalg.eigvals(energy_coordinates(p, phi))))
     assert rho <= 1.0 + 1e-9

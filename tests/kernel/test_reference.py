@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from reference import foh_response, mck, newmark_response, zoh_response
+from reference import foh_response, mck, newmark_held_response, zoh_response
 
 
 def test_foh_reference_is_the_limit_of_fine_zero_order_holds():
@@ -21,6 +21,6 @@ def test_newmark_reference_converges_to_the_exact_hold():
     M, K, C = mck()
     a = np.sin(np.arange(100) * 0.1)
     _, _, exact = zoh_response(M, K, C, a, 0.02)
-    errs = [np.max(np.abs(newmark_response(M, K, C, a, 0.02, substeps=s)[2] - exact))
+    errs = [np.max(np.abs(newmark_held_response(M, K, C, a, 0.02, substeps=s)[2] - exact))
             for s in (4, 8)]
     assert errs[1] < errs[0] / 3.5 and errs[1] < 1e-3 * np.max(np.abs(exact))

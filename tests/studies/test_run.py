@@ -10,11 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import ELCENTRO_SCENARIO, GOOD_SCENARIO as GOOD, GROUPS, SCENARIOS
+from helpers import ELCENTRO, ELCENTRO_SCENARIO, GOOD_SCENARIO as GOOD, GROUPS, SCENARIOS
 from helpers import isofmu_run as isofmu
 from helpers import write_scenario as write
 from isofmu import output as output_module
-from reference import HANDBOOK_PGA, TABLE_22_2, damped_transmissibility, mck, zoh_response
+from reference import (HANDBOOK_PGA, TABLE_22_2, damped_transmissibility, foh_response, mck,
+                       zoh_response)
 
 
 SHIPPED = sorted(SCENARIOS.glob("*.toml"))
@@ -37,14 +38,14 @@ def elcentro_run(fmu_path, tmp_path_factory):
 
 
 def reference(a, fixed_base):
-    """scipy-expm response to a (the record scaled to the Handbook's PGA), held over each
-    step."""
+    """scipy-expm response to a (the record scaled to the Handbook's PGA), linear between
+    samples: the exact response to the interpolated record, isofmu run's default."""
     M, K, C = mck(fixed_base=fixed_base)
-    x, v, acc = zoh_response(M, K, C, a[:-1], 0.02)
+    x, v, acc = foh_response(M, K, C, a, 0.02)
     k_s, c_s = TABLE_22_2["structure.stiffness"], TABLE_22_2["structure.damping"]
     if fixed_base:
         shear = k_s * x[:, 1] + c_s * v[:, 1]
-        base_disp, base_acc = np.zeros(len(x)), np.r_[0.0, a[:-1]]
+        base_disp, base_acc = np.zeros(len(x)), a  # the base moves with the ground
     else:
         shear = k_s * (x[:, 1] - x[:, 2]) + c_s * (v[:, 1] - v[:, 2])
         base_disp, base_acc = x[:, 2], acc[:, 2]
@@ -84,6 +85,7 @@ def test_elcentro_summary_describes_the_run(elcentro_run):
     assert g["scale_factor"] == pytest.approx(HANDBOOK_PGA / 3.417, rel=1e-12)
     assert g["dt_s"] == pytest.approx(0.02) and g["duration_s"] == pytest.approx(53.76)
     assert s["simulation"]["step_s"] == 0.02 and s["simulation"]["steps"] == 2688
+    assert s["simulation"]["input_hold"] == "linear"
     assert s["fmu"]["guid"].startswith("{") and s["fmu"]["version"] == "0.1.0"
     iso, fixed = s["cases"]["isolated"], s["cases"]["fixed base"]
     assert iso["integrator"] == "exact" and iso["substeps"] == 1
@@ -92,6 +94,95 @@ def test_elcentro_summary_describes_the_run(elcentro_run):
     # Fig. 22.11: isolation removes most of the structural acceleration
     assert iso["peaks"]["structure.acceleration"]["peak"] < \
         0.3 * fixed["peaks"]["structure.acceleration"]["peak"]
+
+
+# -- steps, samples and the input hold ---------------------------------------------------------
+
+STEPPED = """
+[scenario]
+name = "stepped"
+[ground_motion]
+record = "{record}"
+scale_to_pga = 3.4155
+[simulation]
+{simulation}
+outputs = ["structure.acceleration", "equipment.acceleration", "base.displacement"]
+"""
+
+
+def stepped_run(tmp_path, fmu_path, simulation, stop=20.0):
+    """Exit code and summary of an El Centro run to ``stop`` (None: the record's end, by
+    default) with these [simulation] lines."""
+    path = tmp_path / "stepped.toml"
+    if stop is not None:
+        simulation += f"\nstop_time = {stop}"
+    path.write_text(STEPPED.format(record=ELCENTRO.as_posix(), simulation=simulation))
+    out = tmp_path / "out"
+    code = isofmu(path, "--quiet", "--out", out, "--fmu", fmu_path)
+    summary = json.loads((out / "summary.json").read_text()) if code == 0 else None
+    return code, summary
+
+
+def peaks_of(summary):
+    return {o: p["peak"] for o, p in summary["cases"]["default"]["peaks"].items()}
+
+
+def test_a_step_that_would_drop_samples_is_refused(tmp_path, fmu_path, capsys):
+    code, _ = stepped_run(tmp_path, fmu_path, "step = 0.08")
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "step = 0.08" in err and "dt = 0.02" in err and "resample = true" in err
+
+
+def test_a_divisor_of_dt_gives_the_same_exact_response(tmp_path, fmu_path, elcentro_scaled):
+    """The first-order hold is exact at any divisor of the record's dt: at 0.01 s every other
+    point is scipy's expm response to the interpolated record at its samples, to 1e-9."""
+    code, fine = stepped_run(tmp_path, fmu_path, "step = 0.01")
+    assert code == 0 and fine["simulation"]["steps"] == 2000
+    t, a = elcentro_scaled
+    keep = t <= 20.0 + 1e-9
+    M, K, C = mck()
+    x, _, acc = foh_response(M, K, C, a[keep], 0.02)
+    ref = {"structure.acceleration": acc[:, 1], "equipment.acceleration": acc[:, 0],
+           "base.displacement": x[:, 2]}
+    data = np.loadtxt(tmp_path / "out" / "default.csv", delimiter=",", skiprows=1)
+    assert data[1, 0] == 0.01 and len(data) == 2001
+    for j, name in enumerate(["structure.acceleration", "equipment.acceleration",
+                              "base.displacement"], start=1):
+        peak = np.max(np.abs(ref[name]))
+        assert np.max(np.abs(data[::2, j] - ref[name])) <= 1e-9 * peak, name
+        assert peaks_of(fine)[name] >= peak * (1 - 1e-12)  # the finer grid sees more
+
+
+def test_resampling_is_explicit_and_recorded(tmp_path, fmu_path, capsys):
+    """resample = true: the record at the step by linear interpolation, said in summary.json;
+    the default stop time is the last resampled sample (53.75 s: 53.76 is no whole number of
+    0.05 s steps), with no complaint about a stop_time nobody set."""
+    code, s = stepped_run(tmp_path, fmu_path, "step = 0.05\nresample = true", stop=None)
+    assert code == 0, capsys.readouterr().err
+    r = s["ground_motion"]["resampled"]
+    assert (r["from_dt_s"], r["to_dt_s"]) == (0.02, 0.05) and "linear" in r["method"]
+    assert r["samples"] == 1076 and r["pga_m_s2"] < HANDBOOK_PGA  # the PGA sample is skipped
+    assert any("resampled from dt = 0.02 s to 0.05 s" in n for n in s["ground_motion"]["notes"])
+    assert s["simulation"]["stop_time_s"] == pytest.approx(53.75)
+    assert s["simulation"]["steps"] == 1075
+
+
+def test_the_zero_order_hold_is_kept_for_co_simulation_studies(tmp_path, fmu_path,
+                                                               elcentro_scaled):
+    """input_hold = "zero": what a master that sends no slope gets (scipy expm of the record
+    held over each step)."""
+    code, s = stepped_run(tmp_path, fmu_path, 'input_hold = "zero"')
+    assert code == 0 and s["simulation"]["input_hold"] == "zero"
+    t, a = elcentro_scaled
+    n = int(round(20.0 / 0.02))
+    M, K, C = mck()
+    x, _, acc = zoh_response(M, K, C, a[:n], 0.02)
+    ref = {"structure.acceleration": acc[:, 1], "equipment.acceleration": acc[:, 0],
+           "base.displacement": x[:, 2]}
+    for name, got in peaks_of(s).items():
+        assert got == pytest.approx(np.max(np.abs(ref[name])), rel=1e-9), name
 
 
 def test_plots_exist_are_nonempty_and_labelled(elcentro_run, fmu_path, tmp_path, monkeypatch):

@@ -16,7 +16,7 @@ import pytest
 from helpers import SCENARIOS
 from helpers import coarse_sweep as coarse
 from isofmu import cli, sweep as sweep_module
-from reference import TABLE_22_2, mck, zoh_response
+from reference import TABLE_22_2, foh_response, mck
 
 def sweep(*args):
     return cli.main(["sweep", *map(str, args)])
@@ -29,7 +29,7 @@ def reference_peaks(a, ratio):
     w_s = math.sqrt(p["structure.stiffness"] / p["structure.mass"])
     p["equipment.stiffness"] = p["equipment.mass"] * (ratio * w_s) ** 2
     p["equipment.damping"] = 2 * 0.05 * math.sqrt(p["equipment.stiffness"] * p["equipment.mass"])
-    _, _, acc = zoh_response(*mck(p), a[:-1], 0.02)
+    _, _, acc = foh_response(*mck(p), a, 0.02)  # the record linear between samples
     return np.max(np.abs(acc), axis=0)
 
 
