@@ -36,14 +36,24 @@ def best(fn, repeat):
 
 def simulate_costs(fmus, t, a, repeat):
     """{label: (best, median) us per step of fmpy.simulate_fmu}, the labels' runs interleaved;
-    a 1-step run's time (the set-up) is subtracted from each full run."""
+    a 1-step run's time (the set-up) is subtracted from each full run. An FMU with the slope
+    input gets the record's slope column too (the first-order hold, isofmu run's default)."""
     import fmpy
-    sig = np.array(list(zip(t, a)), dtype=[("time", float), ("ground_acceleration", float)])
-    prepared = {label: (fmpy.read_model_description(str(f)), fmpy.extract(str(f)), start)
-                for label, (f, start) in fmus.items()}
+    slope = np.append(np.diff(a) / (t[1] - t[0]), 0.0)
+    signals = {False: np.array(list(zip(t, a)), dtype=[("time", float),
+                                                      ("ground_acceleration", float)]),
+               True: np.array(list(zip(t, a, slope)), dtype=[
+                   ("time", float), ("ground_acceleration", float),
+                   ("ground_acceleration_slope", float)])}
+
+    def prepare(f):
+        md = fmpy.read_model_description(str(f))
+        sig = signals[any(v.name == "ground_acceleration_slope" for v in md.modelVariables)]
+        return md, fmpy.extract(str(f)), sig
+    prepared = {label: (*prepare(f), start) for label, (f, start) in fmus.items()}
     samples = {label: [] for label in fmus}
     for _ in range(repeat):
-        for label, (md, unzip, start) in prepared.items():
+        for label, (md, unzip, sig, start) in prepared.items():
             times = []
             for stop in (t[-1], 0.02):
                 t0 = time.perf_counter()
@@ -78,14 +88,19 @@ def instantiate_cost(fmu, n=50):
 
 
 def runner_costs(fmu, a, repeat):
+    """Lean runner µs per step with the zero- and the first-order hold; reset ms."""
+    from .fmu.sampler import Record
+    from .motion import step_inputs
     from .runner import FmuRunner
     outputs = ["equipment.acceleration", "structure.acceleration", "base.acceleration",
                "base.displacement"]
+    line = step_inputs(Record(0.02, a.tolist()), np.arange(len(a) - 1) * 0.02, "linear")
     with FmuRunner(fmu) as r:
         r.run(a[:10], 0.02, outputs)
-        per_step = best(lambda: r.run(a[:-1], 0.02, outputs), repeat) / (len(a) - 1) * 1e6
+        zero = best(lambda: r.run(a[:-1], 0.02, outputs), repeat) / (len(a) - 1) * 1e6
+        linear = best(lambda: r.run(line, 0.02, outputs), repeat) / (len(a) - 1) * 1e6
         reset = best(lambda: r.initialize(), 20) * 1e3
-    return per_step, reset
+    return zero, linear, reset
 
 
 def kernel_costs(fmu, a, repeat):
@@ -104,23 +119,30 @@ m.enter_initialization_mode()
 m.exit_initialization_mode()
 a = {a.tolist()!r}
 vr = {value_reference(VARIABLES, "ground_acceleration")}
-best_step = best_do = 1e9
+vrs = [vr, {value_reference(VARIABLES, "ground_acceleration_slope")}]
+r = [(y - x) / 0.02 for x, y in zip(a, a[1:] + a[-1:])]
+best_step = best_do = best_line = 1e9
 for _ in range({repeat}):
     t0 = time.perf_counter()
     for i, u in enumerate(a):
         m.set_real([vr], [u])
         m.do_step(i * 0.02, 0.02)
     best_do = min(best_do, time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    for i, u in enumerate(a):
+        m.set_real(vrs, [u, r[i]])
+        m.do_step(i * 0.02, 0.02)
+    best_line = min(best_line, time.perf_counter() - t0)
     step, buf = m._kernel.step, [0.0] * 15
     t0 = time.perf_counter()
     for u in a:
         step(buf, 0, u, 0.0)
     best_step = min(best_step, time.perf_counter() - t0)
-print(best_do / len(a) * 1e6, best_step / len(a) * 1e6)
+print(best_do / len(a) * 1e6, best_line / len(a) * 1e6, best_step / len(a) * 1e6)
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.split()
-    return float(out[0]), float(out[1])
+    return tuple(float(x) for x in out)
 
 
 def numpy_loop_cost(a, repeat):
@@ -180,11 +202,12 @@ def main(argv=None):
         for label in ("exact", "newmark"):
             print(f"  ratio {label} / C: {costs[label][0] / costs['C'][0]:.2f} "
                   f"(medians {costs[label][1] / costs['C'][1]:.2f}; target <= 1.6)")
-    lean, reset = runner_costs(fmu, a, args.repeat)
-    print(f"\nlean runner (isofmu.runner, 4 outputs): {lean:7.2f} us/step")
-    do_step, stepper = kernel_costs(fmu, a, args.repeat)
-    print(f"kernel: slave set_real + do_step {do_step:6.2f} us/step (target <= 3); "
-          f"bare stepper {stepper:.2f} us/step")
+    lean, lean_line, reset = runner_costs(fmu, a, args.repeat)
+    print(f"\nlean runner (isofmu.runner, 4 outputs): {lean:7.2f} us/step held input, "
+          f"{lean_line:.2f} first-order hold (isofmu run's default)")
+    do_step, do_step_line, stepper = kernel_costs(fmu, a, args.repeat)
+    print(f"kernel: slave set_real + do_step {do_step:6.2f} us/step held input, "
+          f"{do_step_line:.2f} with the slope (target <= 3); bare stepper {stepper:.2f} us/step")
     print(f"plain-numpy loop of the same recurrence: {numpy_loop_cost(a, args.repeat):6.2f} "
           f"us/step")
     print(f"\nfmi2Instantiate + fmi2FreeInstance: {instantiate_cost(fmu):.3f} ms "

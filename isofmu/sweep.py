@@ -414,6 +414,7 @@ def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
         "executor": f"dask {scheduler or 'client'}" if (scheduler or client) else
                     f"{min(workers, max(len(todo), 1))} local process(es)",
         "wall_time_s": wall, "steps_per_point": n, "step_s": scenario.step,
+        "input_hold": scenario.input_hold,
         "ground_motion": scenario.motion_info, "findings": found,
         "expectations": check(expectations, axes, points, peaks, outputs),
         "files": ["sweep.csv", "sweep.png", "summary.json"],
