@@ -77,6 +77,15 @@ def foh_response(M, K, C, accel, h):
     return x, v, -(np.linalg.solve(M, (C @ v.T + K @ x.T))).T
 
 
+def _newmark_step(M, K, C, keff, x, v, a, p_end, h, gamma, beta):
+    """One Newmark-beta step from (x, v, a) to the end load p_end: predictors, the effective
+    stiffness solve for the end acceleration, correctors."""
+    x_pred = x + h * v + (0.5 - beta) * h**2 * a
+    v_pred = v + (1 - gamma) * h * a
+    a = np.linalg.solve(keff, p_end - C @ v_pred - K @ x_pred)
+    return x_pred + beta * h**2 * a, v_pred + gamma * h * a, a
+
+
 def newmark_response(M, K, C, samples, h, gamma=0.5, beta=0.25, substeps=1):
     """Textbook Newmark-beta for linear systems (Chopra, Dynamics of Structures, Table 5.4.2):
     the ground acceleration ``samples[k]`` at t = k h, linear in between; the load
@@ -93,11 +102,7 @@ def newmark_response(M, K, C, samples, h, gamma=0.5, beta=0.25, substeps=1):
     for k in range(len(samples) - 1):
         for j in range(1, substeps + 1):
             ag = samples[k] + (samples[k + 1] - samples[k]) * j / substeps
-            x_pred = x + hs * v + (0.5 - beta) * hs**2 * a
-            v_pred = v + (1 - gamma) * hs * a
-            a = np.linalg.solve(keff, -M @ r * ag - C @ v_pred - K @ x_pred)
-            x = x_pred + beta * hs**2 * a
-            v = v_pred + gamma * hs * a
+            x, v, a = _newmark_step(M, K, C, keff, x, v, a, -M @ r * ag, hs, gamma, beta)
         xs.append(x.copy())
         vs.append(v.copy())
     x, v = np.array(xs), np.array(vs)
@@ -120,11 +125,7 @@ def newmark_held_response(M, K, C, accel, h, gamma=0.5, beta=0.25, substeps=1):
         p = -M @ r * u
         a = np.linalg.solve(M, p - C @ v - K @ x)
         for _ in range(substeps):
-            x_pred = x + hs * v + (0.5 - beta) * hs**2 * a
-            v_pred = v + (1 - gamma) * hs * a
-            a = np.linalg.solve(keff, p - C @ v_pred - K @ x_pred)
-            x = x_pred + beta * hs**2 * a
-            v = v_pred + gamma * hs * a
+            x, v, a = _newmark_step(M, K, C, keff, x, v, a, p, hs, gamma, beta)
         xs.append(x.copy())
         vs.append(v.copy())
     x, v = np.array(xs), np.array(vs)
