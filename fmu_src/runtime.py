@@ -104,8 +104,11 @@ class Slave(Fmi2Slave):
         cls._VRS = {t: frozenset(vr for vr, v in enumerate(table) if v.type == t)
                     for t in (REAL, INTEGER, BOOLEAN)}
         cls._PARAMETERS = {vr: v.name for vr, v in enumerate(table) if v.causality == PARAMETER}
-        cls._INPUTS = frozenset(vr for vr, v in enumerate(table)
-                                if v.causality == INPUT and v.type == REAL)
+        inputs = [vr for vr, v in enumerate(table) if v.causality == INPUT and v.type == REAL]
+        # the per-step fmi2SetReal calls: a leading run of the (contiguous) Real inputs, in
+        # order, e.g. [0] (the value alone) or [0, 1] (value and slope)
+        contiguous = inputs == list(range(inputs[0], inputs[0] + len(inputs))) if inputs else 0
+        cls._FAST_VRS = [inputs[:n] for n in range(1, len(inputs) + 1)] if contiguous else []
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -210,10 +213,8 @@ class Slave(Fmi2Slave):
         self._stale = True
 
     def set_real(self, vrs, values):
-        if self._INPUTS.issuperset(vrs):  # the per-step path: inputs only (Real, any state)
-            v = self._v
-            for vr, value in zip(vrs, values):
-                v[vr] = value
+        if vrs in self._FAST_VRS and len(values) == len(vrs):  # the per-step path: inputs
+            self._v[vrs[0]:vrs[-1] + 1] = values  # (settable in any state)
             return
         self._set(vrs, values, REAL)
 
