@@ -4,6 +4,7 @@ mounting stiffen, and is it near the tuning ratio w_1/w_s (eq. 22.13) where it r
 the isolated building (Fig. 22.14's peak). ``isofmu design`` prints what ``assess`` returns.
 """
 
+import math
 from dataclasses import dataclass
 
 from . import model
@@ -13,7 +14,8 @@ TUNING_WARNING = 0.15
 
 
 class DesignError(ValueError):
-    """The guideline is undefined for the parameters (a zero stiffness)."""
+    """The guideline is undefined for the parameters (a zero stiffness, frequencies out of the
+    floating-point range)."""
 
 
 @dataclass
@@ -41,7 +43,19 @@ def assess(p):
         if p[f"{which}.stiffness"] == 0:
             raise DesignError(f"{which}.stiffness = 0: w_{which[0]} = 0, the frequency ratio "
                               "and the guideline (eq. 22.26) are undefined")
-    calc = model.calculated(p)
+    if p["bearing.stiffness"] == 0 and not p["fixed_base"]:
+        raise DesignError("bearing.stiffness = 0: bearings without stiffness leave the base "
+                          "free (w_1 = 0 by eq. 22.13), so there is no isolation frequency to "
+                          "tune to and the guideline (eq. 22.26) gives no critical ratio")
+    try:
+        calc = model.calculated(p)
+    except (OverflowError, ZeroDivisionError, ValueError) as err:
+        raise DesignError(f"masses or stiffnesses out of range: the natural frequencies "
+                          f"(eq. 22.12) overflow ({type(err).__name__}: {err})") from None
+    if not all(math.isfinite(x) for x in calc.values()):
+        bad = next(k for k, x in calc.items() if not math.isfinite(x))
+        raise DesignError(f"masses or stiffnesses out of range: {bad} is not finite (the "
+                          "matrices of eq. 22.11 overflow)")
     n = 2 if p["fixed_base"] else 3
     a = Assessment(bool(p["fixed_base"]),
                    [calc[f"natural_frequency[{i}]"] for i in range(1, n + 1)],

@@ -3,6 +3,8 @@ Table 22.2, a changed parameter, or a scenario's model; bad input."""
 
 import math
 
+import pytest
+
 from helpers import coarse_sweep as coarse
 from isofmu import cli
 from reference import TABLE_22_2
@@ -32,3 +34,17 @@ def test_design_from_a_scenario_and_bad_input(tmp_path, capsys):
     err = capsys.readouterr().err
     assert 'unknown key "equipment.mas" (did you mean "equipment.mass"?)' in err
     assert err.count("\n") == 1
+
+
+@pytest.mark.parametrize("param,words", [
+    ("bearing.stiffness=0", "bearings without stiffness leave the base free"),
+    ("structure.mass=1e-300", "out of range"),   # k_s/m_s overflows when squared (eq. 22.12)
+    ("base.mass=1e-320", "out of range"),        # a subnormal mass: k_b/m_b is infinite
+    ("bearing.stiffness=1e308", "out of range"),
+])
+def test_design_refuses_parameters_without_a_guideline_in_one_line(param, words, capsys):
+    """Valid FMU parameters for which eq. 22.12/22.26 give no finite answer: one line, exit 2
+    (a ZeroDivisionError or OverflowError traceback before)."""
+    assert cli.main(["design", "--param", param]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and words in err and "Traceback" not in err
