@@ -10,7 +10,8 @@ holds, as SSP 1.0 prescribes and as libcosim's SSP loader reads them:
 * the two components with typed connectors (``<ssc:Real unit=.../>``; libcosim requires the
   type): the source's outputs, the structure's inputs and all its outputs;
 * the connections (``CONNECTED``);
-* a parameter set bound inline to each component (names are the FMU's variable names): the
+* a parameter set bound inline to each component, both named ``PARAMETER_SET`` (variable names
+  are the FMU's): the
   source's ``scale`` = 3.4155 / 3.417 (the Handbook's PGA over the record's), the structure's
   Table 22.2 parameters, ``fixed_base`` = false, ``integrator`` = 1 (exact);
 * the units, and a DefaultExperiment 0 .. 53.76 s with the step 0.02 s in libcosim's
@@ -55,6 +56,9 @@ HANDBOOK_PGA = 3.4155  # m/s2 (341.55 gal, sec. 22.3.4)
 #: the source's outputs wired to the structure's inputs of the same name: the record's value
 #: and its slope over the coming step (a first-order hold, as ``isofmu run`` gives it)
 CONNECTED = ("ground_acceleration", "ground_acceleration_slope")
+#: the name of both components' parameter sets: a host that applies one set by name (the Ecos
+#: engine's --parameterSet) applies the source's scale and the building's Table 22.2 together
+PARAMETER_SET = "handbook_el_centro"
 #: the structure FMU's default experiment (the El Centro record at its sample interval)
 START, STOP, STEP = (interface.DEFAULT_EXPERIMENT[k] for k in ("startTime", "stopTime",
                                                                "stepSize"))
@@ -148,10 +152,10 @@ def system_structure(source_fmu, structure_fmu, scale=None, start=START, stop=ST
                            description="ground motion source -> isolated structure")
     elements = ET.SubElement(system, _q("ssd:Elements"))
     _component(elements, SOURCE, f"resources/{SOURCE_FMU}", src_conn,
-               ("handbook_pga", [("scale", "Real", scale)]),
+               (PARAMETER_SET, [("scale", "Real", scale)]),
                "El Centro 1940 NS accelerogram, scaled to the Handbook's PGA 3.4155 m/s2")
     _component(elements, STRUCTURE, f"resources/{STRUCTURE_FMU}", str_conn,
-               ("table_22_2_isolated", structure_parameters()),
+               (PARAMETER_SET, structure_parameters()),
                "Equipment on a superstructure on a base mat on elastomeric bearings "
                "(Table 22.2 parameters, exact integrator)")
     connections = ET.SubElement(system, _q("ssd:Connections"))

@@ -97,6 +97,11 @@ def test_ssp_layout_and_the_copy_in_scenarios_is_current(ssp):
     params = {p.name: p.value for p in system.fmpy_parameter_set(ssp).parameters}
     assert params["ground.scale"] == HANDBOOK_PGA / 3.417
     assert params["building.fixed_base"] is False and params["building.integrator"] == 1
+    # one name for both components' sets: a host applying a set by name (Ecos'
+    # --parameterSet) sets the source's scale and the building's parameters together
+    sets = {comp.name: [ps.name for b in comp.parameterBindings for ps in b.parameterValues]
+            for comp in read_ssd(str(ssp)).system.elements}
+    assert sets == {"ground": ["handbook_el_centro"], "building": ["handbook_el_centro"]}
 
 
 def test_fmpy_simulate_ssp_alone_ignores_the_ssd_parameters(ssp):
