@@ -1,0 +1,183 @@
+"""The native kernel (fmu_src/native/model.c, C99, libc/libm) against the Python kernel it
+twins: maps, stepper, calculated parameters and parameter validation, over random parameter
+sets, both integrators, fixed and isolated, zero- and first-order hold, several step sizes.
+Compiled here with gcc against the interface header generated from the interface table."""
+
+import ctypes
+import math
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from helpers import GROUPS
+from isofmu.c_header import header
+from isofmu.fmu import kernel
+from isofmu.fmu import structure_interface as interface
+from isofmu.fmus import STRUCTURE
+from isofmu.paths import FMU_SRC
+
+pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+VARS = interface.VARIABLES
+VR = {v.name: i for i, v in enumerate(VARS)}
+N_OUT = len(interface.OUTPUT_NAMES)
+FIRST_OUT = VR[interface.OUTPUT_NAMES[0]]
+FIRST_CALC = VR[interface.CALCULATED[0].name]
+
+
+@pytest.fixture(scope="module")
+def native(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("native")
+    (tmp / "interface.h").write_text(header(STRUCTURE.variables, "ISOFMU_INTERFACE_H"))
+    lib = tmp / "model.so"
+    subprocess.run(["gcc", "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic",
+                    "-fPIC", "-shared", f"-I{tmp}", f"-I{FMU_SRC / 'native'}", "-o", str(lib),
+                    str(FMU_SRC / "native" / "model.c"), "-lm"], check=True)
+    so = ctypes.CDLL(str(lib))
+    dp, ip = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
+    so.model_validate.argtypes = [dp, ip, ctypes.c_char_p, ctypes.c_size_t]
+    so.model_calculated.argtypes = [dp, ip, dp]
+    so.model_init.argtypes = [ctypes.c_void_p, dp, ip]
+    so.model_select.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_char_p,
+                                ctypes.c_size_t]
+    so.model_select.restype = ctypes.c_char_p
+    so.model_step.argtypes = [ctypes.c_void_p, dp, ctypes.c_double, ctypes.c_double]
+    so.model_exact_map.argtypes = so.model_newmark_map.argtypes = [ctypes.c_void_p,
+                                                                   ctypes.c_double, dp]
+    so.model_sizeof.restype = ctypes.c_size_t
+    return so
+
+
+def arrays(p):
+    """The value arrays of the FMU for the parameter set p: Reals and Integers/Booleans."""
+    r = (ctypes.c_double * len(VARS))(*[float(p.get(v.name, 0.0)) if v.type == "Real" else 0.0
+                                        for v in VARS])
+    i = (ctypes.c_int * len(VARS))(*[int(p.get(v.name, 0)) if v.type != "Real" else 0
+                                     for v in VARS])
+    return r, i
+
+
+def random_parameters(rng, fixed_base, integrator, substeps):
+    """Around Table 22.2: every mass and stiffness within a factor 10, damping 0-20 %."""
+    p = dict(interface.DEFAULTS, fixed_base=fixed_base, integrator=integrator,
+             substeps=substeps)
+    for k, m, c in GROUPS.values():
+        p[k] *= 10 ** rng.uniform(-1, 1)
+        p[m] *= 10 ** rng.uniform(-1, 1)
+        p[c] = 2 * rng.uniform(0, 0.2) * math.sqrt(p[k] * p[m])
+    return p
+
+
+def model(native, p):
+    buf = ctypes.create_string_buffer(native.model_sizeof())
+    r, i = arrays(p)
+    native.model_init(buf, r, i)
+    return buf
+
+
+@pytest.mark.parametrize("integrator", [1, 2])
+@pytest.mark.parametrize("fixed_base", [False, True])
+def test_maps_equal_the_python_kernel(native, integrator, fixed_base):
+    rng = np.random.default_rng(3 + integrator + 2 * fixed_base)
+    for _ in range(10):
+        p = random_parameters(rng, fixed_base, integrator, 1)
+        h = 10 ** rng.uniform(-3, -0.5)
+        m = (ctypes.c_double * 48)()
+        fn = native.model_exact_map if integrator == 1 else native.model_newmark_map
+        assert fn(model(native, p), h, m) == 0
+        ref = (kernel.exact_map if integrator == 1 else kernel.newmark_map)(p, h)
+        got = np.array(m[:])
+        want = np.concatenate([np.ravel(ref[0]), ref[1], ref[2]])
+        assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want)), (p, h)
+
+
+@pytest.mark.parametrize("integrator,substeps", [(1, 1), (2, 1), (1, 3), (2, 4)])
+@pytest.mark.parametrize("fixed_base", [False, True])
+def test_steps_equal_the_python_kernel_over_el_centro(native, elcentro_scaled, integrator,
+                                                     substeps, fixed_base):
+    """Every output, zero- and first-order hold, the step size changing mid-run: equal to
+    1e-12 of its peak."""
+    _, a = elcentro_scaled
+    rng = np.random.default_rng(17 + substeps)
+    for trial in range(3):
+        p = random_parameters(rng, fixed_base, integrator, substeps)
+        md = model(native, p)
+        k = kernel.Kernel(p)
+        out = (ctypes.c_double * N_OUT)()
+        ref = [0.0] * N_OUT
+        got_rows, ref_rows = [], []
+        for n in range(600):
+            h = 0.02 if n < 300 else 0.01  # a change of step size mid-run
+            slope = 0.0 if trial == 0 else (a[n + 1] - a[n]) / 0.02
+            assert native.model_select(md, h, ctypes.create_string_buffer(200), 200) is None
+            assert k.select(h) is None
+            native.model_step(md, out, a[n], slope)
+            k.step(ref, 0, a[n], slope)
+            got_rows.append(out[:])
+            ref_rows.append(list(ref))
+        got, want = np.array(got_rows), np.array(ref_rows)
+        peak = np.max(np.abs(want), axis=0)
+        err = np.max(np.abs(got - want), axis=0)
+        bad = [(interface.OUTPUT_NAMES[j], err[j] / peak[j]) for j in range(N_OUT)
+               if not err[j] <= 1e-12 * (peak[j] if peak[j] > 0 else 1.0)]
+        assert not bad, (bad, p)
+
+
+def test_calculated_parameters_equal_the_python_kernel(native):
+    rng = np.random.default_rng(5)
+    for fixed_base in (False, True):
+        for _ in range(10):
+            p = random_parameters(rng, fixed_base, 1, 1)
+            r, i = arrays(p)
+            out = (ctypes.c_double * len(interface.CALCULATED))()
+            native.model_calculated(r, i, out)
+            want = kernel.calculated_parameters(p)
+            assert np.allclose(out[:], want, rtol=1e-13, atol=0), (out[:], want)
+    r, i = arrays(dict(interface.DEFAULTS, **{"base.mass": -1.0}))
+    out = (ctypes.c_double * len(interface.CALCULATED))()
+    native.model_calculated(r, i, out)
+    assert all(math.isnan(x) for x in out)  # as the FMU reports invalid parameters
+
+
+@pytest.mark.parametrize("name,value", [
+    ("equipment.mass", 0.0), ("structure.mass", -3.5), ("base.mass", math.nan),
+    ("bearing.stiffness", -1e-300), ("equipment.damping", math.inf), ("integrator", 3),
+    ("substeps", 0), ("newmark_gamma", math.nan), ("newmark_beta", -math.inf),
+    ("structure.stiffness", -123456789.0), ("bearing.damping", -1e16),
+    ("equipment.stiffness", -0.0001),
+])
+def test_validation_messages_equal_the_python_kernel(native, name, value):
+    p = dict(interface.DEFAULTS, **{name: value})
+    r, i = arrays(p)
+    msg = ctypes.create_string_buffer(300)
+    assert native.model_validate(r, i, msg, 300) == 1
+    with pytest.raises(kernel.ParameterError) as err:
+        kernel.validate(p)
+    assert msg.value.decode() == str(err.value)
+
+
+def test_newmark_stability_messages_equal_the_python_kernel(native):
+    for gamma, beta in ((0.4, 0.25), (0.5, 0.2), (0.8, 0.3)):
+        p = dict(interface.DEFAULTS, integrator=2, newmark_gamma=gamma, newmark_beta=beta)
+        r, i = arrays(p)
+        msg = ctypes.create_string_buffer(300)
+        assert native.model_validate(r, i, msg, 300) == 1
+        with pytest.raises(kernel.ParameterError) as err:
+            kernel.validate(p)
+        assert msg.value.decode() == str(err.value)
+    r, i = arrays(dict(interface.DEFAULTS))
+    assert native.model_validate(r, i, ctypes.create_string_buffer(300), 300) == 0
+
+
+def test_unusable_step_sizes_are_refused(native):
+    md = model(native, dict(interface.DEFAULTS))
+    why = ctypes.create_string_buffer(300)
+    for h in (0.0, -0.02, math.nan, math.inf):
+        assert native.model_select(md, h, why, 300) is not None
+        assert "must be positive and finite" in why.value.decode()
+    for integrator, h in ((1, 1e300), (2, 1e200), (2, 1e300), (1, 50.0), (2, 50.0)):
+        p = dict(interface.DEFAULTS, integrator=integrator)
+        refused = native.model_select(model(native, p), h, why, 300) is not None
+        assert refused == (kernel.Kernel(p).select(h) is not None), (integrator, h)
+        assert not refused or "is unusable" in why.value.decode()
