@@ -24,6 +24,16 @@ PYTHONFMU_CO_SIMULATION = {
     "canSerializeFMUstate": "true"}
 #: the runtime's modules, shipped in every pythonfmu FMU
 RUNTIME_MODULES = ("__init__", "variables", "runtime")
+#: the capabilities of the native FMI plumbing (fmu_src/native/fmi2Functions.c)
+NATIVE_CO_SIMULATION = {
+    "needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
+    "canInterpolateInputs": "true", "maxOutputDerivativeOrder": "0",
+    "canRunAsynchronuously": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+    "canNotUseMemoryManagementFunctions": "false", "canGetAndSetFMUstate": "true",
+    "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"}
+#: the C sources of the native FMU (fmu_src/native/), shipped in its sources/ as well
+NATIVE_SOURCES = ("model.c", "fmi2Functions.c")
+NATIVE_HEADERS = ("model.h",)
 
 
 @dataclass(frozen=True)
@@ -36,6 +46,8 @@ class FmuDescription:
     guid_namespace: uuid.UUID
     data_files: tuple = ()   # files whose content goes into the FMU (they count for the GUID)
     extras: object = field(default=None, compare=False)  # -> (resources, facts, experiment)
+    flavour: str = "pythonfmu"   # or "native": C sources compiled into the binary
+    identifier: str = None       # the model identifier, if not the interface's MODEL_NAME
 
     @property
     def table(self):
@@ -43,20 +55,24 @@ class FmuDescription:
 
     @property
     def model_name(self):
-        return self.table.MODEL_NAME
+        return self.identifier or self.table.MODEL_NAME
 
     @property
     def variables(self):
         return self.table.VARIABLES
 
     def module_names(self):
+        if self.flavour == "native":  # the interface table only (the C header is made of it)
+            return (self.interface,)
         return RUNTIME_MODULES + self.modules + (self.interface, self.glue)
 
     def source_files(self):
         """Every file the FMU is made from: its modules, its documentation template, its data
         and the build code itself (a change of any gives a new GUID)."""
         here = Path(__file__).resolve().parent
-        return ([paths.FMU_SRC / f"{m}.py" for m in self.module_names()] +
+        native = ([paths.FMU_SRC / "native" / n for n in NATIVE_SOURCES + NATIVE_HEADERS]
+                  + [here / "c_header.py"] if self.flavour == "native" else [])
+        return (native + [paths.FMU_SRC / f"{m}.py" for m in self.module_names()] +
                 [paths.FMU_SRC / "documentation" / self.documentation] +
                 [Path(p) for p in self.data_files] +
                 [here / "fmus.py", here / "build.py", here / "model_description.py"])
@@ -104,4 +120,10 @@ SOURCE = FmuDescription(
     guid_namespace=uuid.UUID("9d3c2f5e-6a41-4b8e-8f0c-2e7b5a1d4c63"),
     data_files=(paths.ELCENTRO,), extras=_source_extras)
 
-FMUS = {d.key: d for d in (STRUCTURE, SOURCE)}
+NATIVE = FmuDescription(
+    key="native", interface="structure_interface", glue=None, modules=(),
+    documentation="native.html.in",
+    guid_namespace=uuid.UUID("b6f1c0de-2a7d-4e55-9a0b-6c3d8e4f1a27"),
+    flavour="native", identifier="IsolatedStructureEquipmentNative")
+
+FMUS = {d.key: d for d in (STRUCTURE, SOURCE, NATIVE)}

@@ -87,11 +87,12 @@ def _model_structure(variables):
 
 
 def write(variables, *, model_name, guid, version, description, default_experiment,
-          co_simulation, log_categories, generation_tool, metadata):
+          co_simulation, log_categories, generation_tool, metadata, source_files=()):
     """The model description (an ElementTree root) of an FMU with these variables.
 
     ``co_simulation``: the CoSimulation attributes (capability flags); ``metadata``: author,
-    license, copyright; ``default_experiment``: startTime/stopTime/stepSize.
+    license, copyright; ``default_experiment``: startTime/stopTime/stepSize; ``source_files``:
+    the C files in sources/ a tool compiles for its platform (SourceFiles).
     """
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": model_name, "guid": "{" + guid + "}",
@@ -100,7 +101,11 @@ def write(variables, *, model_name, guid, version, description, default_experime
         "generationDateAndTime": datetime.datetime.now(datetime.timezone.utc).strftime(
             "%Y-%m-%dT%H:%M:%SZ"),
         "variableNamingConvention": "structured", **metadata})
-    ET.SubElement(root, "CoSimulation", {"modelIdentifier": model_name, **co_simulation})
+    cs = ET.SubElement(root, "CoSimulation", {"modelIdentifier": model_name, **co_simulation})
+    if source_files:
+        files = ET.SubElement(cs, "SourceFiles")
+        for name in source_files:
+            ET.SubElement(files, "File", name=name)
     root.extend(_unit_and_type_definitions(variables))
     categories = ET.SubElement(root, "LogCategories")
     for name, text in log_categories.items():
