@@ -86,12 +86,19 @@ class Checker:
 
 def flatten(table, prefix="", keep=None):
     """{'equipment': {'mass': 1}} and {'equipment.mass': 1} both give {'equipment.mass': 1}
-    (TOML dotted keys nest). A sub-table for which ``keep(name, table)`` is true stays a value."""
+    (TOML dotted keys nest). A sub-table for which ``keep(name, table)`` is true stays a value.
+    Iterative (a stack, not recursion): a dotted key thousands of levels deep is an unknown
+    key like any other, not a RecursionError."""
     flat = {}
-    for key, value in table.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict) and not (keep is not None and keep(name, value)):
-            flat.update(flatten(value, name + ".", keep))
-        else:
+    stack = [(prefix, iter(table.items()))]
+    while stack:
+        base, items = stack[-1]
+        for key, value in items:
+            name = f"{base}{key}"
+            if isinstance(value, dict) and not (keep is not None and keep(name, value)):
+                stack.append((name + ".", iter(value.items())))
+                break
             flat[name] = value
+        else:
+            stack.pop()
     return flat
