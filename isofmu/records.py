@@ -303,8 +303,9 @@ def read_csv(path, units=None):
     _check_finite(path, 0, accel, dt, unit)
     notes, warnings = [], []
     if time[0] != 0.0:  # a record starts at its first sample: t = 0 there
-        warnings.append(f"{path}: time column starts at {time[0]!r} s: shifted to start at 0")
-        notes.append(f"time column starts at {time[0]!r} s: shifted to start at 0")
+        shifted = f"time column starts at {float(time[0])!r} s: shifted to start at 0"
+        warnings.append(f"{path}: {shifted}")
+        notes.append(shifted)
     # the uniform grid of the nominal step, on 12 decimals as a file would print it
     rec = Record(np.round(np.arange(len(time)) * dt, 12), accel, dt, str(path), unit,
                  notes=notes, warnings=warnings, metadata={"npts": len(time)})

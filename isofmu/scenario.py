@@ -7,6 +7,8 @@ value; nothing is run before the whole file has been checked. The schema is docu
 
 import difflib
 import math
+import re
+import sys
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +22,7 @@ from .fmu.variables import BOOLEAN, INTEGER
 from .checker import Checker, ScenarioError, flatten  # noqa: F401 (ScenarioError: the API)
 from .frequency_response import harmonic_steps
 from .model import OUTPUT_UNITS, PEAK_OUTPUTS
-from .records import ACCELERATION_UNITS, Record, RecordError, read_record
+from .records import ACCELERATION_UNITS, G, Record, RecordError, parse_unit, read_record
 
 DEFAULT_SCENARIO = paths.SCENARIOS / "elcentro_isolated_vs_fixed.toml"
 DEFAULT_OUTPUTS = ["equipment.acceleration", "structure.acceleration", "base.acceleration",
@@ -46,6 +48,10 @@ MODEL_KEYS = set(PARAMETERS) | set(DERIVED)
 #: Most samples of a synthetic motion, and most communication steps of one run: a larger run
 #: would need more memory than a workstation has (the runner keeps every step's outputs).
 MAX_SAMPLES = 10_000_000
+#: Largest ground acceleration a motion may hold (m/s2, about 10^5 g): far beyond any
+#: earthquake, and small enough that the responses stay finite and plottable (a harmonic of
+#: 1e308 m/s2 made matplotlib fail after the run).
+MAX_ACCELERATION = 1e6
 
 
 @dataclass
@@ -91,6 +97,7 @@ class Scenario:
     frequency_response: FrequencyResponse = None
     sweep: dict = None        # the raw [sweep] table; isofmu.sweep validates it
     input_hold: str = "linear"  # motion.HOLDS: the input's shape over a communication step
+    warnings: list = field(default_factory=list)  # one line each, said on stderr by load
 
 
 # ----------------------------------------------------------------------------------------------
@@ -183,16 +190,25 @@ MOTION_KEYS = {
 COMMON_MOTION_KEYS = {"type", "scale", "scale_to_pga", "start", "end", "pad_zeros"}
 
 
+def search_folders(path):
+    """The folders a relative data file is looked up in: the scenario's folder, its parent,
+    the current folder."""
+    return [path.parent, path.parent.parent, Path.cwd()]
+
+
 def find_file(path, name):
-    """A data file named in a scenario: relative to the scenario's folder, then its parent,
-    then the current folder."""
-    p = Path(name)
-    if p.is_absolute():
-        return p
-    for base in (path.parent, path.parent.parent, Path.cwd()):
-        if (base / p).exists():
+    """A data file named in a scenario (``~`` expanded): as given if absolute, else the first
+    of ``search_folders`` that holds it; None if none does."""
+    p = Path(name).expanduser()
+    if p.is_absolute() or "\0" in name:  # NUL: no file can have it; the reader says so
+        return p if p.is_absolute() else path.parent / p
+    for base in search_folders(path):
+        try:
+            if (base / p).exists():
+                return base / p
+        except (OSError, ValueError):  # a name too long, or with NUL: the reader says so
             return base / p
-    return path.parent / p
+    return None
 
 
 def _envelope(chk, table, where):
@@ -235,16 +251,27 @@ def _synthetic(chk, table, where, kind, duration, dt):
 
 def _check_motion(chk, where, rec, when):
     """A motion whose values overflowed (huge amplitude, scale or frequency) is refused here:
-    the FMU would discard every step with a non-finite input."""
+    the FMU would discard every step with a non-finite input; one beyond MAX_ACCELERATION
+    would give responses too large to plot."""
     if not np.all(np.isfinite(rec.accel)):
         raise chk.error(where, f"the ground acceleration is not finite{when} (the values "
                         "overflow)")
+    if rec.pga > MAX_ACCELERATION:
+        raise chk.error(where, f"the ground acceleration reaches {rec.pga:.3g} m/s2{when}; at "
+                        f"most {MAX_ACCELERATION:.0e} m/s2 ({MAX_ACCELERATION / G:.3g} g) is "
+                        "supported")
 
 
 def ground_motion(chk, table):
     """(record, summary info, pad_zeros) of the [ground_motion] table: a record file or a
     synthetic motion, then the optional time window and scaling."""
     where = "[ground_motion]"
+    # every key against all motions' keys first: a typo ('recrod') gets a did-you-mean, not
+    # 'missing required key "type"'
+    chk.keys(table, where, set().union(*MOTION_KEYS.values()) | COMMON_MOTION_KEYS)
+    if "type" not in table and "record" not in table:
+        raise chk.error(where, 'give "record" (a record file) or "type" (one of '
+                        f'{", ".join(sorted(MOTION_KEYS))})')
     kind = chk.string(table, where, "type", "record" if "record" in table else None,
                       choices=set(MOTION_KEYS))
     chk.keys(table, where, MOTION_KEYS[kind] | COMMON_MOTION_KEYS)
@@ -253,33 +280,55 @@ def ground_motion(chk, table):
     else:
         rec = _synthetic_motion(chk, table, where, kind)
     _check_motion(chk, where, rec, "")
+    file_info = _record_info(rec) if kind == "record" else None
     rec = _scaled(chk, table, where, _windowed(chk, table, where, rec))
     pad = table.get("pad_zeros", False)
     if not isinstance(pad, bool):
         raise chk.error(f"{where} pad_zeros = {pad!r}", "expected true or false")
     info = {"type": kind, "source": rec.source, "description": rec.description,
             "file_units": rec.units, "scale_factor": rec.scale, "pga_m_s2": rec.pga,
-            "dt_s": rec.dt, "duration_s": rec.duration, "samples": len(rec.time),
-            "pad_zeros": pad, "notes": rec.notes}
+            "pga_time_s": rec.pga_time, "dt_s": rec.dt, "duration_s": rec.duration,
+            "samples": len(rec.time), "pad_zeros": pad, "notes": rec.notes}
+    if file_info is not None:
+        info["record"] = file_info
     if kind == "harmonic":
         info["frequency_rad_s"] = float(table["frequency"])
     return rec, info, pad
 
 
+def _record_info(rec):
+    """What a record file says of itself and its PGA as read (before any window or scaling):
+    event, date, station, component (as far as the file names them), file, unit, dt, NPTS."""
+    info = {k: rec.metadata[k] for k in ("event", "date", "station", "component", "quantity")
+            if k in rec.metadata}
+    info.update(file=rec.source, unit=rec.units, dt_s=rec.dt,
+                npts=rec.metadata.get("npts", len(rec.time)), pga_m_s2=rec.pga,
+                pga_g=rec.pga / G, pga_time_s=rec.pga_time)
+    return info
+
+
 def _record_motion(chk, table, where):
     name = chk.string(table, where, "record")
     path = find_file(chk.path, name)
+    if path is None:
+        folders = ", ".join(str(f) for f in search_folders(chk.path))
+        raise chk.error(f"{where} record = {name!r}", f"no such file in any of the folders "
+                        f"searched: {folders}")
     units = table.get("units")
     if units is not None:
-        chk.string(table, where, "units", choices=set(ACCELERATION_UNITS))
+        units = chk.string(table, where, "units")
+        if parse_unit(units) is None:
+            raise chk.error(f"{where} units = {units!r}", "must be one of "
+                            f"{sorted(ACCELERATION_UNITS)} (or m/s/s, cm/s/s, mm/s/s)")
     dt = chk.number(table, where, "dt", positive=True) if "dt" in table else None
     fmt = chk.string(table, where, "format", "", choices={"", "csv", "at2", "column"})
     actual = fmt or {".csv": "csv", ".at2": "at2"}.get(path.suffix.lower(), "column")
+    takes = {"column": ("units", "dt"), "csv": ("units",), "at2": ()}[actual]
     for key in ("units", "dt"):
-        if key in table and actual != "column":
+        if key in table and key not in takes:
             raise chk.error(f"{where} {key} = {table[key]!r}",
                             f"a {actual} record states its own {key}; only a single-column "
-                            "record takes it from the scenario")
+                            "record (and, for units, a CSV) takes it from the scenario")
     try:
         return read_record(path, fmt or None, dt=dt, units=units)
     except RecordError as err:
@@ -320,15 +369,36 @@ def _windowed(chk, table, where, rec):
         raise chk.error(where, str(err)) from None
 
 
+_QUANTITY = re.compile(r"\s*([+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)\s*(.*?)\s*")
+
+
+def pga_target(chk, table, where):
+    """``scale_to_pga`` in m/s2: a number (m/s2) or a string with a unit ("0.4 g", "392 gal",
+    "3.4 m/s2")."""
+    value = table["scale_to_pga"]
+    at = f"{where} scale_to_pga = {value!r}"
+    if isinstance(value, str):
+        m = _QUANTITY.fullmatch(value)
+        unit = parse_unit(m.group(2)) if m and m.group(2) else None
+        if unit is None:
+            raise chk.error(at, 'expected a number (m/s2) or a number and a unit, e.g. "0.4 g", '
+                            f'"392 gal" (units: {sorted(ACCELERATION_UNITS)})')
+        target = float(m.group(1)) * ACCELERATION_UNITS[unit]
+        if not (math.isfinite(target) and target > 0):
+            raise chk.error(at, "must be positive and finite")
+        return target, at
+    return chk.number(table, where, "scale_to_pga", positive=True), at
+
+
 def _scaled(chk, table, where, rec):
     """The record scaled by ``scale`` or to ``scale_to_pga`` (not both)."""
     if "scale" in table and "scale_to_pga" in table:
         raise chk.error(where, 'give "scale" or "scale_to_pga", not both')
     if "scale_to_pga" in table:
-        target = chk.number(table, where, "scale_to_pga", positive=True)
+        target, at = pga_target(chk, table, where)
         if rec.pga == 0:
-            raise chk.error(f"{where} scale_to_pga = {target!r}", "the motion is all zeros")
-        factor, at = target / rec.pga, f"{where} scale_to_pga = {target!r}"
+            raise chk.error(at, "the motion is all zeros")
+        factor = target / rec.pga
     elif "scale" in table:
         factor = chk.number(table, where, "scale")
         at = f"{where} scale = {factor!r}"
@@ -352,11 +422,28 @@ EXPECT_KEYS = {"case", "output", "stat", "min", "max", "after", "why"}
 STATS = {"peak", "peak_time", "rms", "steady_amplitude", "transmissibility_max_error"}
 
 
-def load(path):
-    """Parse and validate a scenario file."""
+def _say(line):
+    print(f"isofmu: warning: {line}", file=sys.stderr)
+
+
+def load(path, warn=_say):
+    """Parse and validate a scenario file; its warnings (``Scenario.warnings``: a record's
+    implausible PGA, a shifted time column) are each given to ``warn`` once the whole file is
+    valid, so a refused file gives its one error line only."""
     path = Path(path)
-    chk = Checker(path)
     data = _read_toml(path)
+    try:
+        scenario = _load(path, data)
+    except RecursionError:  # a value nested thousands deep, in a message's repr or a walk
+        raise ScenarioError(f"{path}: tables or keys nested too deeply") from None
+    for line in scenario.warnings:
+        if warn is not None:
+            warn(line)
+    return scenario
+
+
+def _load(path, data):
+    chk = Checker(path)
     chk.keys(data, "top level", TOP_KEYS)
     name, description = _meta(chk, data, path)
     model = model_layer(chk, chk.table(data, "top level", "model"), "[model]")
@@ -377,12 +464,15 @@ def load(path):
     if "sweep" in data:
         scenario.sweep = chk.table(data, "top level", "sweep")
     scenario.expectations = _expectations(chk, data, scenario)
+    if scenario.motion is not None:
+        scenario.warnings = list(scenario.motion.warnings)
     return scenario
 
 
 def _read_toml(path):
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        # utf-8-sig: a BOM (Windows editors write one) is not TOML but means nothing
+        return tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except FileNotFoundError:
         raise ScenarioError(f"{path}: no such scenario file") from None
     except (OSError, UnicodeDecodeError) as err:
@@ -397,10 +487,23 @@ def _meta(chk, data, path):
     """(name, description) of the [scenario] table; the name becomes the results folder."""
     meta = chk.table(data, "top level", "scenario")
     chk.keys(meta, "[scenario]", {"name", "description"})
-    name = chk.string(meta, "[scenario]", "name", path.stem)
-    if not name or any(c in name for c in '/\\:*?"<>|') or name.startswith("."):
-        raise chk.error(f"[scenario] name = {name!r}", "must be usable as a folder name")
+    if "name" in meta:
+        name = chk.string(meta, "[scenario]", "name")
+        if not _folder_name_ok(name):
+            raise chk.error(f"[scenario] name = {name!r}", "must be usable as a folder name")
+    else:  # from the file name: '.hidden.toml' gives 'hidden'
+        name = path.stem.lstrip(".")
+        if not _folder_name_ok(name):
+            raise chk.error("[scenario]", f"the file name {path.name!r} gives no usable "
+                            "results folder name; set [scenario] name")
     return name, chk.string(meta, "[scenario]", "description", "")
+
+
+def _folder_name_ok(name):
+    """A results folder name: not empty, no path separators, wildcards, control characters
+    (NUL made mkdir raise) and not hidden ('.', '..', '.x')."""
+    return bool(name) and name.isprintable() and not name.startswith(".") and \
+        not any(c in name for c in '/\\:*?"<>|')
 
 
 def _did_you_mean(output):

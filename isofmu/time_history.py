@@ -106,6 +106,22 @@ def write(scenario, out_dir, result, summary):
     return files
 
 
+def ground_motion_title(info):
+    """The ground-motion plot's title: what the record is (event, station, component, file,
+    unit, dt, NPTS, PGA of the file and its time, as summary.json's ground_motion.record) and
+    how it was used (PGA and scale of the motion run), so a plot read alone says what shook."""
+    rec = info.get("record")
+    used = (f"PGA {info['pga_m_s2']:.4g} m/s2 at {info['pga_time_s']:.3g} s, "
+            f"scale {info['scale_factor']:.5g}")
+    if rec is None:
+        return f"Ground motion: {info['source']} ({used})"
+    what = ", ".join(rec[k] for k in ("event", "station", "component") if rec.get(k))
+    first = f"Ground motion: {what}" if what else "Ground motion"
+    return (f"{first}\n{Path(rec['file']).name}: {rec['unit']}, dt {rec['dt_s']:g} s, "
+            f"NPTS {rec['npts']}, PGA {rec['pga_m_s2']:.4g} m/s2 ({rec['pga_g']:.4g} g) at "
+            f"{rec['pga_time_s']:.3g} s; run: {used}")
+
+
 def plot(scenario, out_dir, result):
     """The ground motion, and each output with the cases overlaid (matplotlib, headless)."""
     import matplotlib
@@ -115,9 +131,7 @@ def plot(scenario, out_dir, result):
     times, files = result.times, []
     fig, ax = plt.subplots(figsize=(9, 3.5))
     ax.plot(times, result.ground, lw=0.7, color="k")
-    info = scenario.motion_info
-    ax.set_title(f"Ground motion: {Path(info['source']).name} (PGA {info['pga_m_s2']:.4g} m/s2, "
-                 f"scale {info['scale_factor']:.5g})", fontsize=9)
+    ax.set_title(ground_motion_title(scenario.motion_info), fontsize=9)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("ground acceleration [m/s2]")
     ax.grid(True, alpha=0.3)

@@ -130,3 +130,131 @@ def test_numbers_python_reads_but_records_do_not_mean(tmp_path, token):
     (tmp_path / "r.txt").write_text(f"0.5\n{token}\n0.5\n")
     with pytest.raises(RecordError, match=r"r\.txt:2: .* is not a number"):
         read_record(tmp_path / "r.txt", dt=0.01, units="m/s2")
+
+
+# -- 3. CSV headers, units, delimiters -----------------------------------------------------
+
+@pytest.mark.parametrize("header,sep,factor", [
+    ("time_s,accel_g", ",", G), ("time [s],accel [g]", ",", G), ("t,cm/s2", ",", 0.01),
+    ("time;gal", ";", 0.01), ("time_s accel_m_s2", " ", 1.0), ("time\taccel_mm_s2", "\t", 0.001),
+    ("time (s);accel (m/s/s)", ";", 1.0)])
+def test_csv_header_names_the_unit(tmp_path, header, sep, factor):
+    rows = [(0.0, 0.5), (0.01, -0.25), (0.02, 0.125)]
+    (tmp_path / "r.csv").write_text(header + "\n" + "".join(f"{t}{sep}{a}\n" for t, a in rows))
+    rec = read_record(tmp_path / "r.csv")
+    assert rec.dt == 0.01 and np.allclose(rec.accel, [0.5 * factor, -0.25 * factor,
+                                                      0.125 * factor], rtol=1e-12, atol=0)
+
+
+def test_csv_units_from_the_scenario(tmp_path):
+    (tmp_path / "r.csv").write_text("time,accel\n0.0,0.1\n0.02,-0.2\n0.04,0.3\n")
+    s = load(write(tmp_path, '[ground_motion]\nrecord = "r.csv"\nunits = "g"\n'),
+             warn=None)
+    assert s.motion.pga == pytest.approx(0.3 * 9.80665, rel=1e-12)
+    with pytest.raises(ScenarioError, match=r"r\.csv:1: header is 'time,accel', which names "
+                                            r"no acceleration unit"):
+        load(write(tmp_path, '[ground_motion]\nrecord = "r.csv"\n'))
+
+
+# -- 2./3. implausible PGA: a warning line on stderr and in summary.json ---------------------
+
+def test_a_csv_in_cm_per_s2_labelled_m_per_s2_is_warned_about(tmp_path, fmu_path):
+    # El Centro's peak 341.7 cm/s2 written in a file that says m/s2: 34.8 g
+    (tmp_path / "r.csv").write_text("time_s,accel_m_s2\n0.0,0.0\n0.02,341.7\n0.04,-120.0\n")
+    scenario = write(tmp_path, '[ground_motion]\nrecord = "r.csv"\n')
+    code, err = cli_run(scenario, tmp_path / "out", fmu_path)
+    assert code == 0 and err.count("\n") == 1, err
+    assert err.startswith("isofmu: warning: ") and "exceeds a plausible 5 g" in err, err
+    assert "PGA 341.7 m/s2 (34.8 g" in err  # 341.7 / 9.80665 = 34.84
+    notes = json.loads((tmp_path / "out" / "summary.json").read_text())["ground_motion"]["notes"]
+    assert any("exceeds a plausible 5 g" in n for n in notes), notes
+
+
+def test_a_csv_in_g_labelled_m_per_s2_is_warned_about(tmp_path):
+    # El Centro's peak 0.3484 g written in a file that says m/s2: 0.0355 g
+    (tmp_path / "r.csv").write_text("time_s,accel_m_s2\n0.0,0.0\n0.02,0.3484\n0.04,-0.12\n")
+    said = []
+    load(write(tmp_path, '[ground_motion]\nrecord = "r.csv"\n'), warn=said.append)
+    assert len(said) == 1 and "(0.0355 g, file unit m/s2) is below 0.05 g" in said[0], said
+
+
+# -- 4. scale_to_pga with a unit, scale ----------------------------------------------------
+
+@pytest.mark.parametrize("given,pga", [('"0.4 g"', 0.4 * 9.80665), ('"392 gal"', 3.92),
+                                       ('"3.4155 m/s2"', 3.4155), ("3.4155", 3.4155),
+                                       ('"500 mm/s2"', 0.5)])
+def test_scale_to_pga_with_a_unit(tmp_path, given, pga):
+    s = load(write(tmp_path, '[ground_motion]\nrecord = "records/elcentro_1940_ns.csv"\n'
+                             f"scale_to_pga = {given}\n"))
+    assert s.motion.pga == pytest.approx(pga, rel=1e-12)
+    assert s.motion_info["record"]["pga_m_s2"] == pytest.approx(3.417)  # the file's
+
+
+def test_scale_factor_and_bad_pga_strings(tmp_path):
+    s = load(write(tmp_path, '[ground_motion]\nrecord = "records/elcentro_1940_ns.csv"\n'
+                             "scale = 2.0\n"))
+    assert s.motion.pga == pytest.approx(2 * 3.417, rel=1e-12) and s.motion.scale == 2.0
+    for bad in ('"0.4 furlongs"', '"g"', '"1_0 g"', '"-0.4 g"'):
+        with pytest.raises(ScenarioError, match=r"\[ground_motion\] scale_to_pga = "):
+            load(write(tmp_path, '[ground_motion]\nrecord = "records/elcentro_1940_ns.csv"\n'
+                                 f"scale_to_pga = {bad}\n"))
+
+
+# -- 5. a typo in record, where a file was looked for, ~ -----------------------------------
+
+def test_a_typo_in_record_gets_a_did_you_mean(tmp_path):
+    with pytest.raises(ScenarioError, match=r'\[ground_motion\]: unknown key "recrod" '
+                                            r'\(did you mean "record"\?\)'):
+        load(write(tmp_path, '[ground_motion]\nrecrod = "records/elcentro_1940_ns.csv"\n'))
+
+
+def test_a_missing_record_lists_every_folder_searched(tmp_path, monkeypatch):
+    sub = tmp_path / "a" / "b"
+    sub.mkdir(parents=True)
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ScenarioError) as err:
+        load(write(sub, '[ground_motion]\nrecord = "nope.csv"\n'))
+    assert f"no such file in any of the folders searched: {sub}, {tmp_path / 'a'}, " \
+           f"{tmp_path}" in str(err.value)
+
+
+def test_a_record_path_with_a_tilde(tmp_path, monkeypatch):
+    monkeypatch.setenv("HOME", str(tmp_path))
+    (tmp_path / "r.csv").write_text("time_s,accel_g\n0.0,0.0\n0.02,0.25\n0.04,-0.1\n")
+    s = load(write(tmp_path / "..", '[ground_motion]\nrecord = "~/r.csv"\n', "tilde.toml"))
+    assert s.motion.source == str(tmp_path / "r.csv") and s.motion.pga == pytest.approx(
+        0.25 * 9.80665)
+
+
+# -- 6. record metadata in summary.json and on the plot ------------------------------------
+
+def test_record_metadata_in_summary_and_plot_title(tmp_path, fmu_path):
+    from isofmu.time_history import ground_motion_title
+    scenario = write(tmp_path, f'[ground_motion]\nrecord = "{ARLETA}"\nscale_to_pga = "0.5 g"\n')
+    code, err = cli_run(scenario, tmp_path / "out", fmu_path)
+    assert code == 0 and err == "", err
+    info = json.loads((tmp_path / "out" / "summary.json").read_text())["ground_motion"]
+    rec = info["record"]
+    assert {k: rec[k] for k in ("event", "station", "component", "file", "unit", "dt_s",
+                                "npts")} == {
+        "event": "NORTHRIDGE EQ 01/17/94 1231", "station": "ARLETA",
+        "component": "360 (CDMG STATION 24087)", "file": str(ARLETA), "unit": "g",
+        "dt_s": 0.02, "npts": 10}
+    assert rec["pga_m_s2"] == pytest.approx(0.3085 * 9.80665, rel=1e-12)
+    assert rec["pga_g"] == pytest.approx(0.3085) and rec["pga_time_s"] == pytest.approx(0.04)
+    assert info["pga_m_s2"] == pytest.approx(0.5 * 9.80665) and info["pga_time_s"] == 0.04
+    title = ground_motion_title(info)
+    for text in ("NORTHRIDGE EQ 01/17/94 1231", "ARLETA", "360", "arleta_360_crcrlf.at2",
+                 "dt 0.02 s", "NPTS 10", "PGA 3.025 m/s2 (0.3085 g) at 0.04 s"):
+        assert text in title, title
+
+
+# -- 9. a shifted time column is said on stderr --------------------------------------------
+
+def test_a_time_column_starting_later_is_said_on_stderr(tmp_path, fmu_path):
+    (tmp_path / "late.csv").write_text("time_s,accel_m_s2\n5.00,0.0\n5.02,1.0\n5.04,-1.0\n")
+    code, err = cli_run(write(tmp_path, '[ground_motion]\nrecord = "late.csv"\n'),
+                        tmp_path / "out", fmu_path)
+    assert code == 0 and err.count("\n") == 1, err
+    assert "isofmu: warning: " in err and "time column starts at 5.0 s: shifted to start at 0" \
+        in err, err
