@@ -6,6 +6,7 @@ This is the one home of file writing for the host tools (scenario runs, sweeps, 
 the cross-check export, records).
 """
 
+import hashlib
 import json
 import math
 import os
@@ -52,8 +53,13 @@ def save_figure(fig, path):
 
 
 def file_name(text):
-    """``text`` made safe as a file name (case and output names become file names)."""
-    return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_") or "case"
+    """``text`` made safe as a file name (case and output names become file names). Letters
+    and digits of any script stay (two non-ASCII names must not both become 'case'); a name
+    with none gets a suffix from its hash, so distinct names stay distinct files."""
+    name = re.sub(r"[^\w.-]+", "_", text).strip("_")
+    if name.strip("._-"):
+        return name
+    return f"case_{hashlib.sha1(text.encode('utf-8', 'surrogatepass')).hexdigest()[:8]}"
 
 
 def strict_json(value):

@@ -63,3 +63,13 @@ def test_a_harmonic_too_large_to_plot(tmp_path, fmu_path, amplitude):
     assert code == 2 and err.count("\n") == 1, err
     assert "the ground acceleration reaches 1e+" in err and "at most 1e+06 m/s2" in err, err
     assert not (tmp_path / "out").exists()
+
+
+def test_non_ascii_case_names_give_distinct_files(tmp_path, fmu_path):
+    cases = "".join(f'[[case]]\nname = "{n}"\n' for n in ("é", "ü", "!!", "??", "Erdbeben 1"))
+    path = write(tmp_path, GOOD.replace("stop_time = 1.0", "stop_time = 0.1") + cases)
+    out = tmp_path / "out"
+    code, err = cli_run(path, "--quiet", "--out", out, "--fmu", fmu_path)
+    assert code == 0, err
+    csvs = sorted(p.name for p in out.glob("*.csv"))
+    assert len(csvs) == 5 and "é.csv" in csvs and "ü.csv" in csvs and "Erdbeben_1.csv" in csvs
