@@ -16,6 +16,7 @@ import json
 import math
 import os
 import time
+import zlib
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from multiprocessing import get_context
@@ -27,12 +28,22 @@ from . import expect, model
 from .checker import Checker, flatten
 from .fmufile import fmu_info
 from .model import OUTPUT_UNITS
-from .output import Staging, save_figure, strict_json, write_text
+from .output import MARKER, Staging, refuse_foreign, save_figure, strict_json, write_text
 from .progress import Progress
 from .motion import step_inputs
-from .scenario import MODEL_KEYS, ScenarioError, model_layer, resolve_parameters
+from .scenario import (DERIVED, MODEL_KEYS, PARAMETERS, ScenarioError, model_layer,
+                       resolve_parameters)
 
 PARTIAL = "sweep.partial.csv"
+#: held (fcntl.flock) by the sweep writing into the folder: a second one into it is refused
+LOCK = ".isofmu-sweep.lock"
+FILES = ["sweep.csv", "sweep.png", "summary.json"]
+#: Most points of one sweep (grid points times cases): beyond this the grid, its rows and its
+#: results would take minutes to set up and gigabytes to hold before the first point runs.
+MAX_POINTS = 100_000
+#: Most local worker processes: more than a few per CPU only add processes and memory.
+WORKERS_PER_CPU = 4
+MAX_WORKERS = WORKERS_PER_CPU * (os.cpu_count() or 1)
 
 
 @dataclass
@@ -72,10 +83,14 @@ def axes_of(scenario):
         if isinstance(spec, dict):
             chk.keys(spec, where, {"from", "to", "count", "spacing"},
                      required=("from", "to", "count"))
+            var = PARAMETERS.get(name)
+            if var is not None and var.type != "Real":
+                raise chk.error(where, "a {from, to, count} range needs a real-valued "
+                                f"parameter; give {name} a list of values")
             spacing = chk.string(spec, where, "spacing", "linear", choices={"log", "linear"})
             lo = chk.number(spec, where, "from", positive=spacing == "log")
             hi = chk.number(spec, where, "to", positive=spacing == "log")
-            count = chk.integer(spec, where, "count", 2, minimum=1)
+            count = chk.integer(spec, where, "count", 2, minimum=1, maximum=MAX_POINTS)
             if hi < lo:
                 raise chk.error(f"{where} to = {hi!r}", f"must not be below from = {lo!r}")
             values = (np.geomspace(lo, hi, count) if spacing == "log"
@@ -87,6 +102,15 @@ def axes_of(scenario):
         else:
             raise chk.error(f"{where} = {spec!r}", "expected a list of values or a table "
                             "{from, to, count, spacing}")
+    names = {a.name for a in axes}
+    for derived, direct in DERIVED.items():
+        if derived in names and direct in names:
+            raise chk.error("[sweep]", f'give "{derived}" or "{direct}", not both (both set '
+                            f"{direct})")
+    total = math.prod(len(a.values) for a in axes) * len(scenario.cases)
+    if total > MAX_POINTS:
+        raise chk.error("[sweep]", f"{total} points ({' x '.join(str(len(a.values)) for a in axes)}"
+                        f" x {len(scenario.cases)} case(s)): at most {MAX_POINTS} per sweep")
     return axes, _sweep_expectations(chk, scenario, axes, expect)
 
 
@@ -148,11 +172,17 @@ def points_of(scenario, axes):
     return points
 
 
-def fingerprint(scenario, axes, fmu_guid):
-    """Identifies the sweep's results: the scenario text, the axes and the FMU."""
-    h = hashlib.sha256(Path(scenario.path).read_bytes())
-    h.update(json.dumps([[a.name, a.values] for a in axes]).encode())
-    h.update(str(fmu_guid).encode())
+def fingerprint(axes, points, accel, step, outputs, input_hold, fmu_guid):
+    """Identifies the sweep's results by what they are computed from, after parsing and
+    resolving (so a comment in the scenario changes nothing, a changed record does): the axes,
+    every point's parameters, the ground-motion samples and step, the outputs, the input hold
+    and the FMU's GUID."""
+    h = hashlib.sha256(json.dumps({
+        "axes": [[a.name, a.values] for a in axes],
+        "points": [[p.case, list(p.values), sorted(p.params.items())] for p in points],
+        "step": float(step), "samples": len(accel), "outputs": list(outputs),
+        "input_hold": input_hold, "fmu": str(fmu_guid)}, sort_keys=True).encode())
+    h.update(np.ascontiguousarray(accel, dtype="<f8").tobytes())
     return h.hexdigest()[:16]
 
 
@@ -161,6 +191,17 @@ def fingerprint(scenario, axes, fmu_guid):
 # ----------------------------------------------------------------------------------------------
 
 _WORKER = {}
+
+
+def _process_setup():
+    """WORKER INITIALIZER HOOK: the one place a local worker process prepares itself before it
+    loads the FMU (the worker-side process helpers: ignore SIGINT, exit when the parent dies,
+    go here). Called first in every process of the local pool, never in the parent."""
+
+
+def _pool_init(fmu_path, accel, step, outputs):
+    _process_setup()
+    _worker_init(fmu_path, accel, step, outputs)
 
 
 def _worker_init(fmu_path, accel, step, outputs):
@@ -201,7 +242,7 @@ def run_local(points, fmu, accel, step, outputs, workers, on_result):
             _WORKER.pop("runner").close()
         return
     ctx = get_context("spawn")  # a fresh interpreter per worker: nothing of the parent's FMI state
-    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
+    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_pool_init,
                              initargs=(str(fmu), np.asarray(accel).tolist(), step,
                                        outputs)) as pool:
         futures = [pool.submit(_worker_run, p.index, p.params) for p in points]
@@ -249,25 +290,90 @@ def _row(point, peaks):
                                         for v in point.values] + [repr(float(v)) for v in peaks]
 
 
+def _csv_line(row):
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(row)
+    return buf.getvalue()
+
+
+def _partial_line(point, peaks):
+    """One row of the partial log: the sweep.csv row and the CRC-32 of its text, so a torn,
+    truncated or altered row is recognised (and its point recomputed)."""
+    text = _csv_line(_row(point, peaks))[:-1]
+    return f"{text},{zlib.crc32(text.encode('utf-8')):08x}\n"
+
+
 def read_partial(path, fp, points, n_outputs):
-    """Peaks already computed: {point index: peaks}. A torn last line is ignored."""
+    """Peaks already computed: {point index: peaks}. Only complete rows count: ended by a line
+    break, their checksum right, the point's index, case and axis values those of this sweep,
+    every peak a finite number; any other row (a torn last line, garbage, invalid UTF-8) is
+    dropped and its point computed again."""
     done = {}
     if not path.exists():
         return done
-    lines = path.read_text(encoding="utf-8").splitlines()
-    if not lines or lines[0] != f"# sweep {fp}":
+    lines = path.read_bytes().split(b"\n")[:-1]  # the part after the last line break is torn
+    if not lines or lines[0] != f"# sweep {fp}".encode():
         raise ScenarioError(f"{path}: was written for another sweep definition or FMU; "
                             "remove it or run without --resume")
-    for row in csv.reader(lines[2:]):
+    for raw in lines[2:]:
         try:
+            text, crc = raw.decode("utf-8").rsplit(",", 1)
+            if len(crc) != 8 or int(crc, 16) != zlib.crc32(text.encode("utf-8")):
+                continue
+            row = next(csv.reader([text]))
             index = int(row[0])
             peaks = [float(x) for x in row[-n_outputs:]]
-        except (ValueError, IndexError):
+        except (ValueError, IndexError, StopIteration, csv.Error):
             continue
-        if 0 <= index < len(points) and len(row) == 2 + len(points[0].values) + n_outputs \
-                and row[1] == points[index].case:
+        if not (0 <= index < len(points)) or not all(map(math.isfinite, peaks)):
+            continue
+        if row == [str(x) for x in _row(points[index], peaks)]:
             done[index] = peaks
     return done
+
+
+def _partial_header(fp, axes, outputs):
+    return f"# sweep {fp}\n" + ",".join(_header(axes, outputs)) + ",crc32\n"
+
+
+def _completed(out_dir, fp):
+    """The summary of this very sweep if its results are already published in out_dir."""
+    from .output import _marker
+    marker = _marker(out_dir)
+    if not marker or not set(FILES) <= set(marker["files"]):
+        return None
+    try:
+        summary = json.loads((out_dir / "summary.json").read_text("utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(summary, dict) or summary.get("fingerprint") != fp or \
+            not (out_dir / "sweep.csv").is_file():
+        return None
+    return summary
+
+
+def _lock(out_dir):
+    """An exclusive lock on out_dir for this sweep (released when the returned file is
+    closed); a second sweep into the same folder is refused."""
+    try:
+        import fcntl
+    except ImportError:  # no flock (Windows): no lock
+        return None
+    f = open(out_dir / LOCK, "a+", encoding="utf-8")
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        f.seek(0)
+        holder = f.read().strip()
+        f.close()
+        raise ScenarioError(f"--out {out_dir}: another isofmu sweep is writing into it"
+                            + (f" (pid {holder})" if holder else "") +
+                            "; wait for it or choose another folder") from None
+    f.seek(0)
+    f.truncate()
+    f.write(f"{os.getpid()}\n")
+    f.flush()
+    return f
 
 
 def findings(scenario, axes, points, peaks):
@@ -378,18 +484,38 @@ def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
         raise ScenarioError(f"{scenario.path}: [sweep] works on time-history scenarios, not "
                             "on a [frequency_response]")
     axes, expectations = axes_of(scenario)
+    if workers is not None and workers > MAX_WORKERS:
+        raise ScenarioError(f"--workers {workers}: at most {MAX_WORKERS} on this machine "
+                            f"({WORKERS_PER_CPU} per CPU)")
     points = points_of(scenario, axes)
     info = fmu_info(fmu)
-    fp = fingerprint(scenario, axes, info["guid"])
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    partial = out_dir / PARTIAL
     outputs = scenario.outputs
-    peaks = read_partial(partial, fp, points, len(outputs)) if resume else {}
-    todo = [p for p in points if p.index not in peaks]
     n = int(round(scenario.stop_time / scenario.step))
     accel = step_inputs(scenario.motion, np.arange(n) * scenario.step, scenario.input_hold)
-    workers = workers or os.cpu_count() or 1
+    fp = fingerprint(axes, points, accel, scenario.step, outputs, scenario.input_hold,
+                     info["guid"])
+    out_dir = Path(out_dir)
+    refuse_foreign(out_dir, FILES, keep=(PARTIAL, LOCK))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    lock = _lock(out_dir)
+    try:
+        return _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, client,
+                           axes, expectations, points, info, outputs, n, accel, fp)
+    finally:
+        if lock is not None:
+            lock.close()
+
+
+def _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, client, axes,
+                expectations, points, info, outputs, n, accel, fp):
+    partial = out_dir / PARTIAL
+    if resume and not partial.exists():
+        done = _completed(out_dir, fp)
+        if done is not None:
+            return dict(done, already_complete=True, computed_now=0, resumed=done["points"])
+    peaks = read_partial(partial, fp, points, len(outputs)) if resume else {}
+    todo = [p for p in points if p.index not in peaks]
+    workers = min(workers or os.cpu_count() or 1, MAX_WORKERS, max(len(todo), 1))
 
     def execute(on_result):
         if scheduler or client is not None:
@@ -397,8 +523,9 @@ def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
         else:
             run_local(todo, fmu, accel, scenario.step, outputs, workers, on_result)
 
-    if not resume or not partial.exists():
-        write_text(partial, f"# sweep {fp}\n" + ",".join(_header(axes, outputs)) + "\n")
+    # the log starts again with only the rows accepted (a torn or bad row is not appended to)
+    write_text(partial, _partial_header(fp, axes, outputs) +
+               "".join(_partial_line(points[i], peaks[i]) for i in sorted(peaks)))
     t0 = time.perf_counter()
     _compute_logged(partial, points, peaks, execute,
                     Progress(len(points), quiet, scenario.name, unit="point"))
@@ -417,7 +544,7 @@ def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
         "input_hold": scenario.input_hold,
         "ground_motion": scenario.motion_info, "findings": found,
         "expectations": check(expectations, axes, points, peaks, outputs),
-        "files": ["sweep.csv", "sweep.png", "summary.json"],
+        "files": list(FILES), "fingerprint": fp,
     }
     _publish(scenario, out_dir, axes, points, peaks, found, summary)
     partial.unlink()
@@ -429,11 +556,9 @@ def _compute_logged(partial, points, peaks, execute, progress):
     log at once (flushed), so an interruption keeps it for --resume."""
     progress(len(peaks))
     with open(partial, "a", encoding="utf-8", newline="") as log:
-        writer = csv.writer(log, lineterminator="\n")
-
         def on_result(index, values):
             peaks[index] = values
-            writer.writerow(_row(points[index], values))
+            log.write(_partial_line(points[index], values))
             log.flush()
             progress(1)
         try:
@@ -449,7 +574,7 @@ def _publish(scenario, out_dir, axes, points, peaks, found, summary):
     writer.writerow(_header(axes, scenario.outputs))
     for p in points:
         writer.writerow(_row(p, peaks[p.index]))
-    with Staging(out_dir) as staging:
+    with Staging(out_dir, keep=(PARTIAL, LOCK)) as staging:
         write_text(staging.path / "sweep.csv", buf.getvalue())
         plot(scenario, axes, points, peaks, found, staging.path)
         write_text(staging.path / "summary.json", strict_json(summary))
@@ -457,6 +582,9 @@ def _publish(scenario, out_dir, axes, points, peaks, found, summary):
 
 
 def format_summary(s):
+    if s.get("already_complete"):
+        return (f"sweep {s['scenario']} is complete: its {s['points']} points were run and "
+                f"published before (fingerprint {s['fingerprint']}); nothing rerun")
     lines = [f"sweep {s['scenario']}: {s['points']} points ({s['computed_now']} run now, "
              f"{s['resumed']} resumed) in {s['wall_time_s']:.2f} s on {s['executor']}"]
     for case, entry in s["findings"].items():
