@@ -231,7 +231,11 @@ class Staging:
         clean_stale(self.out_dir)
         self.path = Path(tempfile.mkdtemp(prefix=f".{self.out_dir.name}.staging-{os.getpid()}-",
                                           dir=self.out_dir.parent))
-        _write_marker(self.path, [], staging=True)
+        try:
+            _write_marker(self.path, [], staging=True)
+        except BaseException:
+            shutil.rmtree(self.path, ignore_errors=True)
+            raise
 
     def __enter__(self):
         return self
