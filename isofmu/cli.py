@@ -341,6 +341,11 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("isofmu: interrupted", file=sys.stderr)
         return 130
+    finally:
+        # after the last FMU load of the command (fmpy's and libcosim's runs of the system
+        # too): the process's exit skips pythonfmu 0.7.0's faulty destructor (isofmu.process)
+        from .process import guard_exit_if_fmu_loaded
+        guard_exit_if_fmu_loaded()
 
 
 if __name__ == "__main__":

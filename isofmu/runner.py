@@ -16,6 +16,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.fmi1 import calloc, free
 
 from .fmu.structure_interface import RUNNING_PEAKS
+from .process import _PENDING, DeferredSigint, guard_exit, raise_if_interrupted
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
@@ -31,9 +32,23 @@ class FmuError(RuntimeError):
 
 
 class FmuRunner:
-    """One instance of a co-simulation FMU, reused across runs."""
+    """One instance of a co-simulation FMU, reused across runs.
+
+    From construction to ``close()`` SIGINT is deferred (``process.DeferredSigint``): Ctrl-C
+    never interrupts the FMU's Python code, and KeyboardInterrupt is raised from the runner's
+    own code, between FMI calls. Constructing one also makes the process's exit skip
+    pythonfmu 0.7.0's faulty library destructor (``process.guard_exit``)."""
 
     def __init__(self, fmu_path, instance_name="isofmu", unzip_dir=None):
+        self._sigint = DeferredSigint().__enter__()
+        try:
+            self._open(fmu_path, instance_name, unzip_dir)
+        except BaseException as err:
+            self._sigint.__exit__(type(err), err, None)
+            raise
+        raise_if_interrupted()
+
+    def _open(self, fmu_path, instance_name, unzip_dir):
         self.path = str(fmu_path)
         self.md = read_model_description(self.path)
         self._own_dir = unzip_dir is None  # extracted here: removed again by close()
@@ -52,7 +67,9 @@ class FmuRunner:
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier,
                              instanceName=instance_name)
+        self._freed = False
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        guard_exit()  # after the first fmi2Instantiate, which registers the library's handler
         self._raw = {name: getattr(self.fmu.dll, name) for name in
                      ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")}
         self._raw["fmi2SetReal"].argtypes = [
@@ -80,6 +97,7 @@ class FmuRunner:
             setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
                       "Boolean": self.fmu.setBoolean}[var.type]
             setter([var.valueReference], [value])
+        raise_if_interrupted()
 
     def get(self, names):
         """Current values by name, each read with the FMI getter of its type."""
@@ -89,6 +107,7 @@ class FmuRunner:
             getter = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger,
                       "Boolean": self.fmu.getBoolean}[var.type]
             out[name] = getter([var.valueReference])[0]
+        raise_if_interrupted()
         return out
 
     def initialize(self, params=None, start_time=0.0, stop_time=None):
@@ -105,6 +124,7 @@ class FmuRunner:
             self.fmu.exitInitializationMode()
         except FMICallException as err:
             raise FmuError(err.function, err.status, list(self.messages)) from None
+        raise_if_interrupted()
 
     def run(self, accel, step, outputs, params=None, start_time=0.0, progress=None):
         """Drive a fresh run; returns an array of shape (len(accel) + 1, len(outputs)): the
@@ -131,7 +151,9 @@ class FmuRunner:
         if len(tracked) < len(outputs):
             return np.max(np.abs(self.run(accel, step, outputs, params, start_time)), axis=0)
         self._drive(accel, step, params, start_time, None, None)
-        return np.array(self.fmu.getReal([self.vr(tracked[o]) for o in outputs]))
+        peaks = np.array(self.fmu.getReal([self.vr(tracked[o]) for o in outputs]))
+        raise_if_interrupted()
+        return peaks
 
     def _drive(self, accel, step, params, start_time, progress, record):
         inputs = np.asarray(accel, dtype=float)
@@ -143,9 +165,12 @@ class FmuRunner:
         value = (fmi2Real * k)()
         set_real, do_step = self._raw["fmi2SetReal"], self._raw["fmi2DoStep"]
         comp = self.fmu.component
+        interrupted = _PENDING  # SIGINT noted during an FMI call: raised here, between calls
         if record is not None:
             record(0)
         for i, row in enumerate(inputs.tolist()):
+            if interrupted:
+                raise_if_interrupted()
             value[:] = row
             status = set_real(comp, in_vr, k, value)
             if status > 1:
@@ -159,19 +184,28 @@ class FmuRunner:
                 progress(1024)
         if progress is not None and n % 1024:
             progress(n % 1024)
+        raise_if_interrupted()
 
     def do_step_status(self, t, h):
         """fmi2DoStep without fmpy's status check: returns the raw fmi2Status."""
         return self._raw["fmi2DoStep"](self.fmu.component, t, h, 1)
 
     def close(self):
+        """Terminate and free the instance (once), remove its folder, and end the SIGINT
+        deferral (raising KeyboardInterrupt if one came in meanwhile)."""
+        if self._freed:
+            return
+        self._freed = True
         try:
-            if self._initialised:
-                self.fmu.terminate()
+            try:
+                if self._initialised:
+                    self.fmu.terminate()
+            finally:
+                self.fmu.freeInstance()
+                if self._own_dir:
+                    shutil.rmtree(self.unzip_dir, ignore_errors=True)
         finally:
-            self.fmu.freeInstance()
-            if self._own_dir:
-                shutil.rmtree(self.unzip_dir, ignore_errors=True)
+            self._sigint.__exit__(None, None, None)
 
     def __enter__(self):
         return self

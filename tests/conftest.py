@@ -52,3 +52,10 @@ def elcentro_scaled(elcentro):
     """The record scaled to the Handbook's PGA of 3.4155 m/s2: (time, acceleration)."""
     t, a = elcentro
     return t, a * HANDBOOK_PGA / np.max(np.abs(a))
+
+
+def pytest_unconfigure(config):
+    """Tests load FMUs into this process (FmuRunner guards itself, fmpy's simulate_fmu does
+    not): pytest's exit must skip pythonfmu 0.7.0's faulty library destructor (isofmu.process)."""
+    from isofmu.process import guard_exit_if_fmu_loaded
+    guard_exit_if_fmu_loaded()
