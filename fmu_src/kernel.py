@@ -335,7 +335,8 @@ def substep_map(p, h):
 
 def make_stepper(phi, ga, gr, rows, direct, substeps, h):
     """Return step(buf, off, ag, r) advancing the outputs stored at buf[off:off+N_OUTPUTS]
-    over a communication step h whose input is a_g(t_n + tau) = ag + r tau.
+    over a communication step h whose input is a_g(t_n + tau) = ag + r tau. It returns True,
+    or False without writing anything when the new state is not finite (NaN or +-inf).
 
     buf[off:off+6] is the state (x_e, x_s, x_b, v_e, v_s, v_b); the step writes all outputs,
     updating the running peaks at every substep (whose loads follow the line). Coefficients
@@ -378,11 +379,15 @@ def make_stepper(phi, ga, gr, rows, direct, substeps, h):
                 pb = ab if ab > 0.0 else -ab
             if xb > pd or -xb > pd:
                 pd = xb if xb > 0.0 else -xb
+        x = xe + xs + xb + ve + vs + vb
+        if x - x != 0.0:  # a state component is NaN or +-inf: nothing written
+            return False
         buf[off:off + end] = (
             xe, xs, xb, ve, vs, vb, ae, as_, ab,
             v0 * xe + v1 * xs + v2 * xb + v3 * ve + v4 * vs + v5 * vb,
             f0 * xe + f1 * xs + f2 * xb + f3 * ve + f4 * vs + f5 * vb,
             pe, ps, pb, pd)
+        return True
 
     return step
 
@@ -432,8 +437,8 @@ class Kernel:
         try:
             hc, st = self._cached(h)
             probe = [1.0] * N_OUTPUTS  # every coefficient of the map reaches it
-            st(probe, 0, 1.0, 1.0)
-            why = None if all(x - x == 0.0 for x in probe) else "its discrete map is not finite"
+            finite = st(probe, 0, 1.0, 1.0) and all(x - x == 0.0 for x in probe)
+            why = None if finite else "its discrete map is not finite"
         except (ArithmeticError, ValueError) as err:  # e.g. h * A overflows
             why = f"its discrete map cannot be computed ({type(err).__name__}: {err})"
         if why is not None:

@@ -51,8 +51,12 @@ _NEXT = {"fmi2EnterInitializationMode": INITIALIZATION,
          "fmi2ExitInitializationMode": STEP_COMPLETE}
 
 _CONVERT = {REAL: float, INTEGER: int, BOOLEAN: bool}
-_ACCEPTS = {REAL: lambda x: isinstance(x, (int, float)) and not isinstance(x, bool),
-            INTEGER: lambda x: isinstance(x, int) and not isinstance(x, bool),
+#: what a serialized FMU state may hold for each type: a Real is a float or an int that converts
+#: to one, an Integer an int that fits fmi2Integer (32 bits), a Boolean a bool
+_ACCEPTS = {REAL: lambda x: isinstance(x, float) or (
+                isinstance(x, int) and not isinstance(x, bool) and -2**1023 < x < 2**1023),
+            INTEGER: lambda x: isinstance(x, int) and not isinstance(x, bool) and
+            -2**31 <= x < 2**31,
             BOOLEAN: lambda x: isinstance(x, bool)}
 
 
@@ -141,9 +145,9 @@ class Slave(Fmi2Slave):
 
     def _fail(self, message, status=Fmi2Status.error):
         """Log ``message`` and return the exception to raise out of an FMI entry point."""
-        self.log(message, status)
         for obj in (type(self), self, self.log_queue):
             _py_incref(obj)  # consumed by the wrapper's double release on its error path
+        self.log(message, status)  # (after the references: nothing between them can leave)
         return FmuFailure(message)
 
     def _require(self, function, allowed=None):
@@ -213,9 +217,12 @@ class Slave(Fmi2Slave):
         self._stale = True
 
     def set_real(self, vrs, values):
-        if vrs in self._FAST_VRS and len(values) == len(vrs):  # the per-step path: inputs
-            self._v[vrs[0]:vrs[-1] + 1] = values  # (settable in any state)
-            return
+        try:  # (free in CPython 3.11+: no set-up cost on the per-step path)
+            if vrs in self._FAST_VRS and len(values) == len(vrs):  # the per-step path: inputs
+                self._v[vrs[0]:vrs[-1] + 1] = values  # (settable in any state)
+                return
+        except BaseException as err:  # e.g. KeyboardInterrupt, MemoryError
+            raise self._fail(f"fmi2SetReal: unexpected {type(err).__name__}: {err}") from err
         self._set(vrs, values, REAL)
 
     def set_integer(self, vrs, values):
@@ -312,8 +319,19 @@ class Slave(Fmi2Slave):
     @staticmethod
     def _fmu_state_from_bytes(state):
         # never raises (no instance here to balance the wrapper's references): a state that
-        # cannot be decoded is reported by _set_fmu_state
+        # cannot be decoded (also: nested too deep, RecursionError; too big, MemoryError; an
+        # interrupt) is reported by _set_fmu_state
         try:
             return json.loads(state.decode("utf-8"))
-        except (ValueError, UnicodeDecodeError, RecursionError) as err:
+        except BaseException as err:
             return {"error": f"serialized state cannot be decoded: {type(err).__name__}: {err}"}
+
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        # never raises either (static: no instance to balance); what cannot be encoded becomes
+        # a state that fmi2SetFMUstate refuses with the reason
+        try:
+            return json.dumps(state).encode("utf-8")
+        except BaseException as err:
+            return json.dumps({"error": f"the state could not be serialized: "
+                                        f"{type(err).__name__}"}).encode("utf-8")

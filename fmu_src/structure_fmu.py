@@ -11,6 +11,21 @@ _INPUT = value_reference(VARIABLES, "ground_acceleration")
 _SLOPE = value_reference(VARIABLES, "ground_acceleration_slope")
 _OUTPUTS = value_reference(VARIABLES, kernel.OUTPUT_NAMES[0])  # contiguous, in kernel order
 _CALCULATED = value_reference(VARIABLES, "natural_frequency[1]")
+_SUBSTEPS = value_reference(VARIABLES, "substeps")
+MAX_SUBSTEPS = VARIABLES[_SUBSTEPS].max  # the interface's max, declared in the model description
+
+
+def _kernel(params):
+    """kernel.Kernel of the parameters, also refusing substeps above the declared maximum (a
+    step would take that many substeps: 2**31 - 1 of them never ends)."""
+    n = params["substeps"]
+    if isinstance(n, int) and n > MAX_SUBSTEPS:
+        raise runtime.ModelError(str(kernel.ParameterError(
+            "substeps", n, f"an integer from 1 to {MAX_SUBSTEPS}")))
+    try:
+        return kernel.Kernel(params)
+    except kernel.ParameterError as err:
+        raise runtime.ModelError(str(err)) from None
 
 
 class _NoKernel:
@@ -37,10 +52,7 @@ class IsolatedStructureEquipment(runtime.Slave):
         self._v[_CALCULATED:] = values
 
     def initialize(self):
-        try:
-            self._kernel = kernel.Kernel(self.parameters())
-        except kernel.ParameterError as err:
-            raise runtime.ModelError(str(err)) from None
+        self._kernel = _kernel(self.parameters())
 
     def step(self, current_time, step_size):
         v = self._v
@@ -55,14 +67,14 @@ class IsolatedStructureEquipment(runtime.Slave):
             why = k.select(step_size)
             if why is not None:
                 return why
-        k.step(v, _OUTPUTS, u, r)
-        return True
+        if k.step(v, _OUTPUTS, u, r):
+            return True
+        return (f"the state after the step is not finite (ground_acceleration = {u!r}, "
+                f"ground_acceleration_slope = {r!r}: an input too large for the model); the "
+                "step is discarded and the state kept")
 
     def restore(self, state, parameters_changed):
         if self._state & (runtime.INSTANTIATED | runtime.INITIALIZATION):
             self._kernel = _NoKernel
         elif parameters_changed or self._kernel is _NoKernel:
-            try:
-                self._kernel = kernel.Kernel(self.parameters())
-            except kernel.ParameterError as err:
-                raise runtime.ModelError(str(err)) from None
+            self._kernel = _kernel(self.parameters())

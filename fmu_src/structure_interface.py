@@ -67,7 +67,7 @@ VARIABLES = (
     parameter("newmark_beta", 0.25, "beta of the Newmark-beta method (1/4: average "
               "acceleration)", *_RATIO),
     parameter("substeps", 1, "internal steps per communication step (peaks are tracked at "
-              "each)", type=INTEGER, min=1, max=FMI_INTEGER_MAX),
+              "each)", type=INTEGER, min=1, max=10_000),
     # -- outputs, in the order the kernel's stepper writes them ---------------------------------
     output("equipment.displacement", *_LENGTH,
            "x_e: equipment displacement relative to the ground"),
