@@ -336,7 +336,7 @@ def substep_map(p, h):
 def make_stepper(phi, ga, gr, rows, direct, substeps, h):
     """Return step(buf, off, ag, r) advancing the outputs stored at buf[off:off+N_OUTPUTS]
     over a communication step h whose input is a_g(t_n + tau) = ag + r tau. It returns True,
-    or False without writing anything when the new state is not finite (NaN or +-inf).
+    or False without writing anything when an output is not finite (NaN or +-inf).
 
     buf[off:off+6] is the state (x_e, x_s, x_b, v_e, v_s, v_b); the step writes all outputs,
     updating the running peaks at every substep (whose loads follow the line). Coefficients
@@ -379,14 +379,13 @@ def make_stepper(phi, ga, gr, rows, direct, substeps, h):
                 pb = ab if ab > 0.0 else -ab
             if xb > pd or -xb > pd:
                 pd = xb if xb > 0.0 else -xb
-        x = xe + xs + xb + ve + vs + vb
-        if x - x != 0.0:  # a state component is NaN or +-inf: nothing written
+        shear = v0 * xe + v1 * xs + v2 * xb + v3 * ve + v4 * vs + v5 * vb
+        bearing = f0 * xe + f1 * xs + f2 * xb + f3 * ve + f4 * vs + f5 * vb
+        x = xe + xs + xb + ve + vs + vb + ae + as_ + ab + shear + bearing
+        if x - x != 0.0:  # an output is NaN or +-inf (the peaks follow them): nothing written
             return False
-        buf[off:off + end] = (
-            xe, xs, xb, ve, vs, vb, ae, as_, ab,
-            v0 * xe + v1 * xs + v2 * xb + v3 * ve + v4 * vs + v5 * vb,
-            f0 * xe + f1 * xs + f2 * xb + f3 * ve + f4 * vs + f5 * vb,
-            pe, ps, pb, pd)
+        buf[off:off + end] = (xe, xs, xb, ve, vs, vb, ae, as_, ab, shear, bearing,
+                              pe, ps, pb, pd)
         return True
 
     return step
