@@ -1,8 +1,10 @@
 """Command line: ``isofmu <command>`` (run, sweep, design, modal, system, export-crosscheck).
 
-Every command maps its failures to one exit code in ``_carry_out``: 2 for bad input or an
-unwritable output folder, 3 when an FMU fails or cannot be built, 1 for a failed expectation
-(``--check``), 130 when interrupted.
+Every command maps its failures to one exit code in ``_carry_out``: 2 for bad input (also an
+``--fmu`` that cannot be loaded here, a ``--run`` host that is not installed) or an unwritable
+output folder, 3 when an FMU fails or cannot be built (also: dist/ is not writable and its FMU
+is missing or stale), 1 for a failed expectation (``--check``), 130 when interrupted (Ctrl-C:
+nothing is published). Each failure is one line on stderr.
 """
 
 import argparse
@@ -53,10 +55,19 @@ def _fmu(fmu_arg):
     """(path, None) of the structure FMU to run: --fmu, checked, or dist/'s, built if missing or
     stale; (None, exit code) after a one-line error."""
     from .build import ensure_built
-    from .fmufile import NotAnFmu, fmu_info
+    from .build import is_stale
+    from .fmufile import NotAnFmu, fmu_info, load_problem
     from .fmus import STRUCTURE
     model_name = STRUCTURE.model_name
     if not fmu_arg:
+        path = STRUCTURE.default_path()
+        why = _unwritable(path.parent) if is_stale(STRUCTURE, path) else None
+        if why is not None:
+            print(f"isofmu: the FMU {path.name} is missing or stale and cannot be built into "
+                  f"{path.parent}/ ({why}); set ISOFMU_DIST to a writable folder or pass --fmu",
+                  file=sys.stderr)
+            return None, EXIT_FMU_FAILED
+
         def build():
             return ensure_built(STRUCTURE), None
         built, code = _carry_out(build, "dist/", writing="the FMU")
@@ -70,7 +81,22 @@ def _fmu(fmu_arg):
         return None, _error(f"--fmu {fmu}: not an FMU (no readable modelDescription.xml)")
     if name != model_name:
         return None, _error(f"--fmu {fmu}: is the FMU of {name!r}, not {model_name!r}")
+    why = load_problem(fmu)  # a broken FMU may end the process that loads it: checked first
+    if why is not None:
+        return None, _error(f"--fmu {fmu}: {why}")
     return fmu, None
+
+
+def _unwritable(folder):
+    """Why no file can be created in folder (made if missing), or None."""
+    import tempfile
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as err:
+        return err.strerror or str(err)
+    return None
 
 
 def _out_and_fmu(out_arg, fmu_arg, scenario):
@@ -226,6 +252,11 @@ SYSTEM_PRINTED_OUTPUTS = ("structure.acceleration", "equipment.acceleration",
 
 def _system(args):
     """Write the SSP (building the FMUs if needed), optionally copy its SSD and run it."""
+    if args.run == "libcosim":
+        try:
+            import libcosimpy  # noqa: F401  (system.run_libcosim imports it lazily)
+        except ImportError as err:
+            return _error(f"--run libcosim needs libcosimpy (pip install libcosimpy): {err}")
     _, code = _carry_out(lambda: _write_and_run_system(args), f"--out {args.out}",
                          writing="the system")
     return code or 0
@@ -282,7 +313,31 @@ def _export_crosscheck(args):
     return 0
 
 
+def _quiet_matplotlib():
+    """Matplotlib warns on stderr when it cannot write its config or cache folder (an unwritable
+    HOME): give it a private one in the temporary folder instead (kept across runs, so its font
+    cache is built once). Its missing-glyph warnings are not the user's concern either."""
+    import os
+    import tempfile
+    import warnings
+    warnings.filterwarnings("ignore", message=r"Glyph \d+ .*missing from", category=UserWarning)
+    if os.environ.get("MPLCONFIGDIR"):
+        return
+    home = Path(os.path.expanduser("~"))
+    config = Path(os.environ.get("XDG_CONFIG_HOME") or home / ".config") / "matplotlib"
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or home / ".cache") / "matplotlib"
+    if _unwritable(config) is None and _unwritable(cache) is None:
+        return
+    private = Path(tempfile.gettempdir()) / f"isofmu-matplotlib-{os.getuid()}"
+    try:
+        private.mkdir(mode=0o700, exist_ok=True)
+    except OSError:
+        private = Path(tempfile.mkdtemp(prefix="isofmu-matplotlib-"))
+    os.environ["MPLCONFIGDIR"] = str(private)
+
+
 def main(argv=None):
+    _quiet_matplotlib()
     parser = argparse.ArgumentParser(prog="isofmu", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"isofmu {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
