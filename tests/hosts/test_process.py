@@ -223,3 +223,13 @@ def test_an_unwritable_home_does_not_leak_matplotlib_warnings(tmp_path, fmu_path
     run = cli("run", scenario, "--quiet", "--out", tmp_path / "o", "--fmu", fmu_path, env=env)
     assert run.returncode == 0, run.stderr
     assert run.stderr == ""
+
+
+def test_a_pga_too_large_for_the_model_fails_the_run_in_one_line(tmp_path, fmu_path):
+    """Before: exit 0 with nan/inf in the CSV and null peaks."""
+    scenario = write_scenario(tmp_path, GOOD_SCENARIO.replace(
+        "[simulation]", "scale_to_pga = 1e308\n[simulation]"))
+    run = cli("run", scenario, "--quiet", "--out", tmp_path / "o", "--fmu", fmu_path)
+    assert run.returncode == 3, run.stderr
+    assert run.stderr.count("\n") == 1 and "the state after the step is not finite" in run.stderr
+    assert not (tmp_path / "o").exists()
