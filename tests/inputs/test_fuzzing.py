@@ -262,7 +262,7 @@ REGRESSIONS = [
     ("integrator-float", GOOD + "[model]\nintegrator = 1.0\n",
      "[model] integrator = 1.0: must be"),
     ("substeps-int32", GOOD + "[simulation]\nsubsteps = 2147483648\n",
-     "[simulation] substeps = 2147483648: must be <= 2147483647"),
+     "[simulation] substeps = 2147483648: must be <= 10000"),
     ("big-integer", HARMONIC.format(duration=2.0, dt="1" + "0" * 400),
      "dt = 1000000000000000000000"),
     ("kanai-tajimi-overflow", '[ground_motion]\ntype = "kanai_tajimi"\ns0 = 0.01\n'
