@@ -28,7 +28,7 @@ from . import expect, model
 from .checker import Checker, flatten
 from .fmufile import fmu_info
 from .model import OUTPUT_UNITS
-from .output import MARKER, Staging, refuse_foreign, save_figure, strict_json, write_text
+from .output import Staging, refuse_foreign, save_figure, strict_json, write_text
 from .progress import Progress
 from .motion import step_inputs
 from .scenario import (DERIVED, MODEL_KEYS, PARAMETERS, ScenarioError, model_layer,
@@ -194,9 +194,12 @@ _WORKER = {}
 
 
 def _process_setup():
-    """WORKER INITIALIZER HOOK: the one place a local worker process prepares itself before it
-    loads the FMU (the worker-side process helpers: ignore SIGINT, exit when the parent dies,
-    go here). Called first in every process of the local pool, never in the parent."""
+    """The one place a local worker process prepares itself before it loads the FMU: it
+    ignores SIGINT (the parent handles Ctrl-C and cancels the pool) and ends when its parent
+    ends, even after kill -9 of the parent (isofmu.process.init_worker). Called first in every
+    process of the local pool, never in the parent or on Dask."""
+    from .process import init_worker
+    init_worker()
 
 
 def _pool_init(fmu_path, accel, step, outputs):

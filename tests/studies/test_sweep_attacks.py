@@ -264,3 +264,63 @@ def test_a_second_sweep_into_the_same_folder_is_refused(tmp_path, fmu_path, caps
     assert err.count("\n") == 1 and "another isofmu sweep is writing into it" in err, err
     assert first.wait(timeout=120) == 0, first.stderr.read()
     assert [int(r[0]) for r in rows_of(out)] == list(range(40))
+
+
+# -- Ctrl-C and kill -9 of a sweep on local workers --------------------------------------------
+
+def _children(pid):
+    """The pids whose parent is pid (from /proc)."""
+    import os
+    kids = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    if int(f.read().rsplit(")", 1)[1].split()[1]) == pid:
+                        kids.append(int(entry))
+            except (OSError, ValueError, IndexError):
+                pass
+    return kids
+
+
+def _start_sweep(tmp_path, fmu_path, k):
+    import subprocess
+    import sys
+    from helpers import SCENARIOS
+    return subprocess.Popen(
+        [sys.executable, "-m", "isofmu", "sweep", str(SCENARIOS / "fig22_14_frequency_ratio.toml"),
+         "--workers", "2", "--quiet", "--out", str(tmp_path / f"o{k}"), "--fmu", str(fmu_path)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_ctrl_c_of_a_sweep_on_two_workers_ends_it_with_130(tmp_path, fmu_path):
+    """Before: 4 of 10 tries hung (the workers took the SIGINT too)."""
+    import signal
+    import time
+    for k in range(5):
+        p = _start_sweep(tmp_path, fmu_path, k)
+        time.sleep(1.5 + 0.2 * k)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=30)
+        assert p.returncode == 130 and "interrupted" in err, (k, p.returncode, err)
+
+
+def test_kill_9_of_the_sweep_parent_ends_its_workers(tmp_path, fmu_path):
+    """Before: the workers and the resource tracker ran on forever."""
+    import os
+    import signal
+    import time
+    p = _start_sweep(tmp_path, fmu_path, "k")
+    time.sleep(1.5)
+    kids = _children(p.pid)
+    assert kids, "the sweep started no worker"
+    os.kill(p.pid, signal.SIGKILL)
+    p.communicate(timeout=10)
+    deadline = time.time() + 10
+    while time.time() < deadline and any(os.path.exists(f"/proc/{k}") and
+                                         "Z" not in open(f"/proc/{k}/stat").read().split()[2]
+                                         for k in kids if os.path.exists(f"/proc/{k}")):
+        time.sleep(0.2)
+    alive = [k for k in kids if os.path.exists(f"/proc/{k}")
+             and open(f"/proc/{k}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"]
+    assert not alive, alive
