@@ -56,7 +56,7 @@ def _fmu(fmu_arg):
     stale; (None, exit code) after a one-line error."""
     from .build import ensure_built
     from .build import is_stale
-    from .fmufile import NotAnFmu, fmu_info, load_problem
+    from .fmufile import NotAnFmu, fmu_info, interface_problem, load_problem
     from .fmus import STRUCTURE
     model_name = STRUCTURE.model_name
     if not fmu_arg:
@@ -77,10 +77,12 @@ def _fmu(fmu_arg):
         return None, _error(f"--fmu {fmu}: no such file")
     try:
         name = fmu_info(fmu)["model_name"]
+        mismatch = interface_problem(fmu, STRUCTURE.variables)
     except NotAnFmu:
         return None, _error(f"--fmu {fmu}: not an FMU (no readable modelDescription.xml)")
-    if name != model_name:
-        return None, _error(f"--fmu {fmu}: is the FMU of {name!r}, not {model_name!r}")
+    if mismatch is not None:  # any FMU with the structure's interface runs (e.g. the native)
+        return None, _error(f"--fmu {fmu}: is the FMU of {name!r}, which {mismatch}; it needs "
+                            f"the interface of {model_name!r}")
     why = load_problem(fmu)  # a broken FMU may end the process that loads it: checked first
     if why is not None:
         return None, _error(f"--fmu {fmu}: {why}")

@@ -43,8 +43,8 @@ def platform_folder():
 def static_problem(path):
     """Why the co-simulation FMU at ``path`` cannot be loaded here, from its files alone (no
     model description, no binary for this platform or not a binary of this machine, no
-    resources), or None. Loading such an FMU ends the host process (e.g. SIGSEGV when
-    resources/ is missing), so tools check first."""
+    resources for a pythonfmu FMU), or None. Loading such an FMU ends the host process (e.g.
+    SIGSEGV when a pythonfmu FMU's resources/ is missing), so tools check first."""
     import platform
     import struct
     root = model_description(path)
@@ -60,7 +60,9 @@ def static_problem(path):
                 return f"has no binary for this platform ({binary} is missing)"
             with z.open(binary) as f:
                 head = f.read(64)
-            if not any(n.startswith("resources/") and not n.endswith("/") for n in names):
+            pythonfmu = "pythonfmu" in (root.get("generationTool") or "").lower()
+            if pythonfmu and not any(n.startswith("resources/") and not n.endswith("/")
+                                     for n in names):  # its binary needs its Python code
                 return "has no resources/ folder (its Python code and data)"
     except (zipfile.BadZipFile, OSError, ValueError) as err:
         raise NotAnFmu(f"{path}: not an FMU ({err})") from None
@@ -103,3 +105,21 @@ def load_problem(path, timeout=120):
         return f"instantiating it crashed the process that loaded it (signal {-run.returncode})"
     lines = [l for l in (run.stdout + run.stderr).splitlines() if l.strip()]
     return f"cannot be instantiated ({lines[-1].strip() if lines else 'no message'})"
+
+
+def interface_problem(path, variables):
+    """Why the FMU at ``path`` cannot stand in for an FMU with these ``variables`` (an interface
+    table), or None: every variable must exist there with the same type and causality (value
+    references may differ: the tools address variables by name). So the pythonfmu and the
+    native build of the structure, or another tool's FMU of the same model, all run."""
+    root = model_description(path)
+    declared = {sv.get("name"): (next(iter(sv)).tag, sv.get("causality"))
+                for sv in root.find("ModelVariables")}
+    for var in variables:
+        got = declared.get(var.name)
+        if got is None:
+            return f"has no variable {var.name}"
+        if got != (var.type, var.causality):
+            return (f"declares {var.name} as a {got[0]} {got[1]}, not a {var.type} "
+                    f"{var.causality}")
+    return None

@@ -81,7 +81,7 @@ class FmuRunner:
         self._raw["fmi2DoStep"].argtypes = [ctypes.c_void_p, fmi2Real, fmi2Real, ctypes.c_int]
         for f in self._raw.values():
             f.restype = ctypes.c_int
-        self._initialised = False
+        self._initialised = self._stepping = False
 
     # -- parameters and life cycle -------------------------------------------------------------
 
@@ -117,11 +117,13 @@ class FmuRunner:
             self.fmu.reset()
         self.messages.clear()
         self._initialised = True
+        self._stepping = False  # fmi2Terminate is for an initialised instance only (FMI 2.0)
         try:
             self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
             self.set(params or {})
             self.fmu.enterInitializationMode()
             self.fmu.exitInitializationMode()
+            self._stepping = True
         except FMICallException as err:
             raise FmuError(err.function, err.status, list(self.messages)) from None
         raise_if_interrupted()
@@ -198,7 +200,7 @@ class FmuRunner:
         self._freed = True
         try:
             try:
-                if self._initialised:
+                if self._stepping:
                     self.fmu.terminate()
             finally:
                 self.fmu.freeInstance()

@@ -150,3 +150,28 @@ def test_state_round_trips_and_corrupted_states_are_refused(native_fmu, elcentro
             with pytest.raises(FMICallException) as err:
                 r.fmu.deSerializeFMUstate(broken)
             assert err.value.status == 3
+
+
+def test_isofmu_run_and_sweep_take_the_native_fmu(native_fmu, fmu_path, tmp_path):
+    """Any FMU with the structure's interface runs (--fmu): the native one gives the pythonfmu
+    FMU's peaks to 1e-12, in a run and in a sweep."""
+    import json
+    from helpers import ELCENTRO_SCENARIO, coarse_sweep
+    from isofmu import cli
+    peaks = []
+    for k, fmu in enumerate((native_fmu, fmu_path)):
+        assert cli.main(["run", str(ELCENTRO_SCENARIO), "--quiet", "--out", str(tmp_path / f"r{k}"),
+                         "--fmu", str(fmu)]) == 0
+        s = json.loads((tmp_path / f"r{k}" / "summary.json").read_text())
+        peaks.append({(c, o): p["peak"] for c, v in s["cases"].items()
+                      for o, p in v["peaks"].items()})
+    assert peaks[0].keys() == peaks[1].keys()
+    for key, value in peaks[1].items():
+        assert peaks[0][key] == pytest.approx(value, rel=1e-12, abs=1e-300), key
+    rows = []
+    for k, fmu in enumerate((native_fmu, fmu_path)):
+        out = tmp_path / f"s{k}"
+        assert cli.main(["sweep", str(coarse_sweep(tmp_path)), "--workers", "1", "--quiet",
+                         "--out", str(out), "--fmu", str(fmu)]) == 0
+        rows.append(np.genfromtxt(out / "sweep.csv", delimiter=",", skip_header=1)[:, 3:])
+    assert np.allclose(rows[0], rows[1], rtol=1e-12, atol=0)
