@@ -2,14 +2,15 @@
 pass/fail test).
 
 * fmpy.simulate_fmu over the El Centro record (2688 steps of 0.02 s) for each integrator, next to
-  the hand-written C FMU of ``bench/c_reference`` in the same loop (if gcc is available);
+  the native build of the same FMU (IsolatedStructureEquipmentNative, C99) in the same loop
+  (if gcc is available), and the native kernel's step alone (bench/native_kernel_bench.c);
 * the lean runner (``isofmu.runner``: one setReal/doStep/getReal per step);
 * the kernel's own step (the slave's ``do_step`` called directly, no FMI wrapper) and a
   plain-numpy loop of the same recurrence;
 * fmi2Instantiate + fmi2FreeInstance, and fmi2Reset + re-initialisation.
 Per-step numbers are the best of several repeats with the set-up (a 1-step run) subtracted.
-On these virtual machines the speed drifts by up to 1.5x over seconds (the C FMU's too), so the
-fmpy-loop runs of our FMU and of the C FMU are interleaved, many times, and each one's best is
+On these virtual machines the speed drifts by up to 1.5x over seconds (the native FMU's too), so
+the fmpy-loop runs of the two FMUs are interleaved, many times, and each one's best is
 compared; the median is printed next to it.
 """
 
@@ -160,48 +161,64 @@ def numpy_loop_cost(a, repeat):
     return best(loop, repeat) / len(a) * 1e6
 
 
-def c_reference(dest):
+def native_kernel_cost(a, dt, repeat):
+    """ns per step of the native kernel's model_step alone (bench/native_kernel_bench.c), or
+    None without gcc or a checkout."""
+    import shutil
+    import tempfile
     from . import paths
-    if paths.CHECKOUT is None:
-        print("  (C reference FMU not built: bench/c_reference/ is in a checkout only)")
+    from .build import native_sources
+    from .fmus import NATIVE
+    if paths.CHECKOUT is None or shutil.which("gcc") is None:
         return None
-    script = paths.CHECKOUT / "bench" / "c_reference" / "build.py"
-    run = subprocess.run([sys.executable, str(script), "--dest", str(dest)], capture_output=True,
-                         text=True)
-    if run.returncode != 0:
-        print(f"  (C reference FMU not built: {run.stderr.strip() or run.stdout.strip()})")
-        return None
-    return Path(dest) / "IsolatedStructureEquipmentC.fmu"
+    with tempfile.TemporaryDirectory(prefix="isofmu_bench_") as tmp:
+        tmp = Path(tmp)
+        for name, text in native_sources(NATIVE, NATIVE.guid("bench")).items():
+            (tmp / name).write_text(text, encoding="utf-8")
+        exe = tmp / "bench"
+        subprocess.run(["gcc", "-O2", "-std=c99", f"-I{tmp}", "-o", str(exe),
+                        str(paths.CHECKOUT / "bench" / "native_kernel_bench.c"),
+                        str(tmp / "model.c"), "-lm"], check=True)
+        (tmp / "a.txt").write_text("\n".join(repr(float(x)) for x in a))
+        out = subprocess.run([str(exe), str(tmp / "a.txt"), repr(dt), str(repeat * 20)],
+                             capture_output=True, text=True, check=True).stdout.split()
+    return float(out[0])
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=15)
     args = parser.parse_args(argv)
+    import shutil
     from . import paths
     from .build import ensure_built
-    from .fmus import STRUCTURE
+    from .fmus import NATIVE, STRUCTURE
     from .records import read_csv
 
     fmu = ensure_built(STRUCTURE)
+    native = ensure_built(NATIVE) if shutil.which("gcc") else None
     rec = read_csv(paths.ELCENTRO)
     t, a = rec.time, rec.accel
     print(f"El Centro: {len(t) - 1} steps of {rec.dt} s; {args.repeat} interleaved repeats\n")
     print("fmpy.simulate_fmu, per step (set-up subtracted): best (median)")
     fmus = {"exact": (fmu, {"integrator": 1}), "newmark": (fmu, {"integrator": 2})}
-    cfmu = c_reference(paths.dist() / "bench")
-    if cfmu is not None:
-        fmus["C"] = (cfmu, {})
+    if native is not None:
+        fmus.update({"native exact": (native, {"integrator": 1}),
+                     "native newmark": (native, {"integrator": 2})})
     costs = simulate_costs(fmus, t, a, args.repeat)
-    names = {"exact": "IsolatedStructureEquipment, exact  ",
-             "newmark": "IsolatedStructureEquipment, newmark",
-             "C": "hand-written C FMU (Newmark)       "}
     for label, (low, mid) in costs.items():
-        print(f"  {names[label]} {low:7.2f} us/step  ({mid:.2f})")
-    if cfmu is not None:
+        name = f"{'IsolatedStructureEquipment' + ('Native' if 'native' in label else '')}, "
+        print(f"  {name + label.split()[-1]:45s} {low:7.2f} us/step  ({mid:.2f})")
+    if native is not None:
         for label in ("exact", "newmark"):
-            print(f"  ratio {label} / C: {costs[label][0] / costs['C'][0]:.2f} "
-                  f"(medians {costs[label][1] / costs['C'][1]:.2f}; target <= 1.6)")
+            ratio = costs[label][0] / costs[f"native {label}"][0]
+            print(f"  ratio pythonfmu / native, {label}: {ratio:.2f} (medians "
+                  f"{costs[label][1] / costs[f'native {label}'][1]:.2f}; target <= 1.6 for "
+                  "the pythonfmu FMU)")
+        ns = native_kernel_cost(a, rec.dt, args.repeat)
+        if ns is not None:
+            print(f"  native kernel's step alone (bench/native_kernel_bench.c): {ns:.1f} ns "
+                  "(target <= 100)")
     lean, lean_line, reset = runner_costs(fmu, a, args.repeat)
     print(f"\nlean runner (isofmu.runner, 4 outputs): {lean:7.2f} us/step held input, "
           f"{lean_line:.2f} first-order hold (isofmu run's default)")
@@ -212,8 +229,8 @@ def main(argv=None):
           f"us/step")
     print(f"\nfmi2Instantiate + fmi2FreeInstance: {instantiate_cost(fmu):.3f} ms "
           f"(target <= 2)")
-    if cfmu is not None:
-        print(f"  (C FMU: {instantiate_cost(cfmu):.3f} ms)")
+    if native is not None:
+        print(f"  (native FMU: {instantiate_cost(native):.3f} ms)")
     print(f"fmi2Reset + set-up + initialisation: {reset:.3f} ms")
 
 
