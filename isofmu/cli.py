@@ -315,6 +315,34 @@ def _export_crosscheck(args):
     return 0
 
 
+def _check(args):
+    """``isofmu check FMU...``: every compliance check on every FMU, one table, the number of
+    failed checks as the exit code (at most 125), optionally JUnit XML."""
+    import zipfile
+    from .check import FAILED, check, format_table, junit_xml
+    from .output import atomic
+    for fmu in args.fmu:
+        if not Path(fmu).is_file():
+            return _error(f"check: {fmu}: no such file")
+        if not zipfile.is_zipfile(fmu):
+            return _error(f"check: {fmu}: not an FMU (not a zip file)")
+    if args.junit and (Path(args.junit).is_dir() or not Path(args.junit).parent.is_dir()):
+        return _error(f"--junit {args.junit}: not a file in an existing folder")
+    results = {fmu: check(fmu) for fmu in args.fmu}
+    print(format_table(results))
+    failed = sum(r.status == FAILED for rs in results.values() for r in rs)
+    if args.junit:
+        try:
+            atomic(Path(args.junit), lambda tmp: tmp.write_bytes(junit_xml(results)))
+        except OSError as err:
+            return _error(f"--junit {args.junit}: cannot write it ({err.strerror or err})")
+        print(f"wrote {args.junit}")
+    total = sum(len(rs) for rs in results.values())
+    print(f"{failed} of {total} checks failed" if failed else
+          f"no check failed ({total} checks on {len(results)} FMU(s))")
+    return min(failed, 125)
+
+
 def _quiet_matplotlib():
     """Matplotlib warns on stderr when it cannot write its config or cache folder (an unwritable
     HOME): give it a private one in the temporary folder instead (kept across runs, so its font
@@ -392,6 +420,12 @@ def main(argv=None):
     p.add_argument("--verify", action="store_true",
                    help="also run the FMU with fmpy and compare with the reference (needs scipy)")
     p.set_defaults(func=_export_crosscheck)
+    p = sub.add_parser("check", help="run every compliance check available here (fmpy "
+                       "validate, VDMCheck2, fmutool -check, a C smoke run) on FMUs; exits "
+                       "with the number of failed checks")
+    p.add_argument("fmu", nargs="+", metavar="FMU", help="FMU file(s), ours or any other")
+    p.add_argument("--junit", metavar="FILE", help="also write the results as JUnit XML")
+    p.set_defaults(func=_check)
     args = parser.parse_args(argv)
     try:
         return args.func(args)
