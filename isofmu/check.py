@@ -135,8 +135,8 @@ def check_fmutool(fmu):
             problems = [f"exit code {run.returncode}: {tail[0]}"]
         return FAILED, _summarise(problems, "error")
     said = [line.split("|", 1)[1].strip() for line in lines if "|" in line]
-    version = [m.group(1) for s in said
-               for m in [re.match(r"This FMU seems to be compliant with (FMI-\d+(?:\.\d+)*)", s)] if m]
+    compliant = re.compile(r"This FMU seems to be compliant with (FMI-\d+(?:\.\d+)*)")
+    version = [m.group(1) for s in said for m in [compliant.match(s)] if m]
     return PASSED, (f"compliant with {version[0]}, " if version else "") + "no semantic error"
 
 
@@ -163,9 +163,6 @@ def _cache_folder():
 def smoke_host():
     """The compiled smoke host (built once per source and header version); ``LookupError``
     without gcc, ``RuntimeError`` when it does not compile."""
-    gcc = shutil.which("gcc")
-    if gcc is None:
-        raise LookupError("needs gcc (not on PATH) to compile the smoke host")
     headers = _fmi_headers()
     digest = hashlib.sha256(SMOKE_SOURCE.read_bytes())
     for name in ("fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
@@ -173,6 +170,9 @@ def smoke_host():
     exe = _cache_folder() / f"smoke_host-{digest.hexdigest()[:16]}"
     if exe.is_file() and os.access(exe, os.X_OK):
         return exe
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        raise LookupError("needs gcc (not on PATH) to compile the smoke host")
     tmp = exe.with_name(f"{exe.name}.{os.getpid()}.tmp")
     build = subprocess.run([gcc, "-std=c99", "-O1", "-Wall", "-I", str(headers), "-o", str(tmp),
                             str(SMOKE_SOURCE), "-ldl"], capture_output=True, text=True,
@@ -281,7 +281,9 @@ def check_smoke(fmu):
             why = f"the host was killed by signal {-run.returncode}"
     else:
         why = f"exit code {run.returncode}"
-    said = bad or [line for line in run.stdout.splitlines() if line.startswith("host:")]
+    said = bad or [line for line in run.stdout.splitlines() if line.startswith("host:")][-1:]
+    if run.returncode < 0 and not bad:  # where it crashed: after the last line it wrote
+        said = [f"its last line was {(run.stdout.splitlines() or ['none'])[-1]!r}"]
     logs = [line for line in run.stderr.splitlines() if line.strip()]
     detail = "; ".join(said[:1] + logs[-1:]) or "no output"
     return FAILED, f"{why}: {detail}{note}"

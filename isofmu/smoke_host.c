@@ -146,6 +146,9 @@ int main(int argc, char **argv)
         return 2;
     }
 
+    printf("host: loaded the binary (FMI %s, types platform %s)\n", version, platform);
+    fflush(stdout);
+
     snprintf(res, sizeof res, "%s/resources", abs_dir);
     char *uri = file_uri(res);
     if (!uri) { fprintf(stderr, "host: out of memory\n"); return 4; }
