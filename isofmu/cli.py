@@ -1,4 +1,5 @@
-"""Command line: ``isofmu <command>`` (run, sweep, design, modal, system, export-crosscheck).
+"""Command line: ``isofmu <command>`` (run, sweep, design, modal, system, export-crosscheck,
+check).
 
 Every command maps its failures to one exit code in ``_carry_out``: 2 for bad input (also an
 ``--fmu`` that cannot be loaded here, a ``--run`` host that is not installed) or an unwritable
