@@ -101,18 +101,33 @@ def native_sources(description, guid):
     return files
 
 
-def compile_native(sources_dir, output, compiler="gcc", extra=()):
-    """Compile the native FMU's sources into a shared library exporting only the fmi2 entry
-    points (-fvisibility=hidden; fmi2Functions.h marks those visible). Raises SystemExit with
-    the compiler's first error line."""
+#: binaries/<platform> of the native FMU: (compiler, library suffix, its flags, libraries).
+#: win64 is cross-compiled (Debian's gcc-mingw-w64-x86-64): fmi2Functions.h's FMI2_Export is
+#: __declspec(dllexport) there, so the DLL exports the fmi2 functions only; libgcc is linked
+#: statically and mingw's C99 stdio/strtod are used (correctly rounded, like glibc's), so the
+#: DLL needs only Windows' own KERNEL32.dll and msvcrt.dll.
+NATIVE_PLATFORMS = {
+    "linux64": ("gcc", ".so", ("-fPIC", "-fvisibility=hidden"), ("-lm",)),
+    "win64": ("x86_64-w64-mingw32-gcc", ".dll",
+              ("-static-libgcc", "-D__USE_MINGW_ANSI_STDIO=1", "-Wl,--no-insert-timestamp"), ()),
+}
+
+
+def compile_native(sources_dir, output, compiler=None, extra=(), platform="linux64"):
+    """Compile the native FMU's sources into a shared library for ``platform`` (a key of
+    NATIVE_PLATFORMS) exporting only the fmi2 entry points (linux64: -fvisibility=hidden;
+    fmi2Functions.h marks those visible). Raises SystemExit with the compiler's first error
+    line."""
     import fmpy
     include = Path(fmpy.__file__).resolve().parent / "c-code"  # the FMI 2.0 headers
+    default, _, flags, libs = NATIVE_PLATFORMS[platform]
+    compiler = compiler or default
     if shutil.which(compiler) is None:
         raise SystemExit(f"{output.name}: the native FMU needs a C compiler ({compiler}), "
                          "which is not on PATH")
-    cmd = [compiler, "-O2", "-std=c99", "-Wall", "-Wextra", "-shared", "-fPIC",
-           "-fvisibility=hidden", f"-I{sources_dir}", f"-I{include}", *extra, "-o",
-           str(output)] + [str(Path(sources_dir) / n) for n in NATIVE_SOURCES] + ["-lm"]
+    cmd = [compiler, "-O2", "-std=c99", "-Wall", "-Wextra", "-shared", *flags,
+           f"-I{sources_dir}", f"-I{include}", *extra, "-o",
+           str(output)] + [str(Path(sources_dir) / n) for n in NATIVE_SOURCES] + list(libs)
     run = subprocess.run(cmd, capture_output=True, text=True)
     if run.returncode != 0:
         first = next((ln for ln in run.stderr.splitlines() if "error" in ln), run.stderr)
@@ -120,14 +135,24 @@ def compile_native(sources_dir, output, compiler="gcc", extra=()):
 
 
 def _native_zip(description, guid, tmp, candidate):
+    """linux64 always; win64 too if its cross compiler is on PATH (else one line on stderr)."""
     sources = tmp / "sources"
     sources.mkdir()
     for name, text in native_sources(description, guid).items():
         (sources / name).write_text(text, encoding="utf-8")
-    library = tmp / f"{description.model_name}.so"
-    compile_native(sources, library)
+    libraries = []
+    for platform, (compiler, suffix, _, _) in NATIVE_PLATFORMS.items():
+        if platform != "linux64" and shutil.which(compiler) is None:
+            print(f"{description.model_name}.fmu: binaries/{platform} skipped ({compiler} is "
+                  "not on PATH)", file=sys.stderr)
+            continue
+        (tmp / platform).mkdir()
+        library = tmp / platform / f"{description.model_name}{suffix}"
+        compile_native(sources, library, platform=platform)
+        libraries.append((platform, library))
     with zipfile.ZipFile(candidate, "w", zipfile.ZIP_DEFLATED) as zout:
-        zout.write(library, f"binaries/linux64/{library.name}")
+        for platform, library in libraries:
+            zout.write(library, f"binaries/{platform}/{library.name}")
         for path in sorted(sources.iterdir()):
             zout.write(path, f"sources/{path.name}")
     return zipfile.ZipFile(candidate, "a", zipfile.ZIP_DEFLATED)
