@@ -3,8 +3,11 @@ imports the slave module into the building interpreter; simulations must not sha
 the El Centro record is read once. Shared helpers are in helpers.py, the independent references
 in reference.py."""
 
+import shutil
 import subprocess
 import sys
+from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -14,7 +17,13 @@ from reference import HANDBOOK_PGA
 
 
 @pytest.fixture(scope="session")
-def fmu_path(tmp_path_factory):
+def fmu_path(pythonfmu_path):
+    """The pythonfmu FMU, the reference (test modules that run on both FMUs override it)."""
+    return pythonfmu_path
+
+
+@pytest.fixture(scope="session")
+def pythonfmu_path(tmp_path_factory):
     dest = tmp_path_factory.mktemp("fmu") / "IsolatedStructureEquipment.fmu"
     subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--only", "structure",
                     "--dest", str(dest)],
@@ -23,9 +32,57 @@ def fmu_path(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def unzipped(fmu_path, tmp_path_factory):
+def unzipped(pythonfmu_unzipped):
+    return pythonfmu_unzipped
+
+
+@pytest.fixture(scope="session")
+def pythonfmu_unzipped(pythonfmu_path, tmp_path_factory):
     import fmpy
-    return fmpy.extract(str(fmu_path), str(tmp_path_factory.mktemp("unzipped")))
+    return fmpy.extract(str(pythonfmu_path), str(tmp_path_factory.mktemp("unzipped")))
+
+
+@pytest.fixture(scope="session")
+def native_fmu_path(tmp_path_factory):
+    """IsolatedStructureEquipmentNative.fmu (C99, no Python inside), built once in a separate
+    process as the pythonfmu FMU; skipped where gcc is missing."""
+    if shutil.which("gcc") is None:
+        pytest.skip("the native FMU needs gcc")
+    from isofmu.fmus import NATIVE
+    dest = tmp_path_factory.mktemp("native") / f"{NATIVE.model_name}.fmu"
+    subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--only", "native",
+                    "--dest", str(dest)], check=True, cwd=ROOT)
+    return dest
+
+
+@pytest.fixture(scope="session")
+def native_unzipped(native_fmu_path, tmp_path_factory):
+    import fmpy
+    return fmpy.extract(str(native_fmu_path), str(tmp_path_factory.mktemp("native_unzipped")))
+
+
+class Fmu(NamedTuple):
+    """One of the two builds of the structure's FMU, for tests that run on both."""
+    kind: str        # "pythonfmu" or "native"
+    path: Path
+    unzipped: str
+    #: the status of a refused call: pythonfmu 0.7.0 maps every exception to fmi2Fatal (it
+    #: cannot return fmi2Error); the native FMU returns fmi2Error, as FMI 2.0 prescribes
+    refusal: int
+    #: fmi2DoStep outside the step state: pythonfmu can only discard it (fmi2Discard); the
+    #: native FMU returns fmi2Error, as for any call in the wrong state
+    wrong_state_step: int
+
+
+@pytest.fixture(scope="session", params=["pythonfmu", "native"])
+def any_fmu(request):
+    """Both FMUs of the structure, with the same tolerances: a test module that overrides its
+    fmu_path/unzipped fixtures with any_fmu's runs every test on both."""
+    if request.param == "pythonfmu":
+        return Fmu("pythonfmu", request.getfixturevalue("pythonfmu_path"),
+                   request.getfixturevalue("pythonfmu_unzipped"), 4, 2)
+    return Fmu("native", request.getfixturevalue("native_fmu_path"),
+               request.getfixturevalue("native_unzipped"), 3, 3)
 
 
 @pytest.fixture(scope="session")

@@ -18,6 +18,9 @@
 
 #ifndef MODEL_GUID
 #include "model_guid.h" /* written by isofmu.build beside the sources shipped in the FMU */
+
+/* model.c's printing of a double as Python's repr does (log lines match the pythonfmu FMU's) */
+void model_repr_double(double x, char *out, size_t size);
 #endif
 
 /* -- the state machine (FMI 2.0.4 sec. 4.2.4) as masks -------------------------------------- */
@@ -186,8 +189,11 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolerance_defined,
     (void)tolerance_defined; (void)tolerance; (void)stop_defined; (void)stop;
     if (!inst) return fmi2Error;
     if (allowed(inst, "fmi2SetupExperiment", S_INSTANTIATED) != fmi2OK) return fmi2Error;
-    if (!isfinite(start)) return error(inst, "%s: start time %s is not finite",
-                                       "fmi2SetupExperiment", "");
+    if (!isfinite(start)) {
+        char text[40];
+        model_repr_double(start, text, sizeof text);
+        return error(inst, "%s: start time %s is not finite", "fmi2SetupExperiment", text);
+    }
     inst->start_time = inst->time = start;
     return fmi2OK;
 }
@@ -237,10 +243,13 @@ fmi2Status fmi2Reset(fmi2Component c) {
 
 static fmi2Status check_vr(Instance *inst, const char *function, fmi2ValueReference vr,
                            VarType type) {
-    char what[64];
+    static const char *KIND[] = {"Real", "Integer", "Boolean"};
+    char what[96];
     if (vr < N_VR && VARS[vr].type == type) return fmi2OK;
-    snprintf(what, sizeof what, "%u", (unsigned)vr);
-    return error(inst, "%s: value reference %s is not a variable of this type", function, what);
+    /* the pythonfmu FMU's wording: the log lines of both builds are the same */
+    snprintf(what, sizeof what, "value reference(s) [%u] are not %s variables of this FMU",
+             (unsigned)vr, (unsigned)type < 3 ? KIND[type] : "String");
+    return error(inst, "%s: %s", function, what);
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
@@ -354,6 +363,8 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     if (!inst) return fmi2Error;
     if (allowed(inst, "fmi2SetRealInputDerivatives", S_INITIALIZATION | S_STEP_COMPLETE)
         != fmi2OK) return fmi2Error;
+    if (n && (!vr || !order || !value))
+        return error(inst, "%s: %s", "fmi2SetRealInputDerivatives", "null array");
     for (j = 0; j < n; j++) {
         if (vr[j] != VR_GROUND_ACCELERATION)
             return error(inst, "%s: %s has no input derivative (only ground_acceleration)",
@@ -388,7 +399,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
     Instance *inst = (Instance *)c;
     double *r, u, slope, before[MODEL_N_OUTPUTS], d;
-    char why[300];
+    char why[300], at[40], text[40], text2[40];
     int j;
     (void)no_prior;
     if (!inst) return fmi2Error;
@@ -396,16 +407,18 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     r = inst->r;
     u = r[VR_GROUND_ACCELERATION];
     slope = r[VR_GROUND_ACCELERATION_SLOPE];
+    model_repr_double(t, at, sizeof at);
     if (!isfinite(u) || !isfinite(slope)) {
-        logf_(inst, fmi2Discard, CAT_DISCARD, "fmi2DoStep at t = %.17g: input %s is not "
-              "finite; the step is discarded",
-              t, isfinite(u) ? "ground_acceleration_slope" : "ground_acceleration");
+        model_repr_double(isfinite(u) ? slope : u, text, sizeof text);
+        logf_(inst, fmi2Discard, CAT_DISCARD, "fmi2DoStep at t = %s: input %s = %s is not "
+              "finite; the step is discarded", at,
+              isfinite(u) ? "ground_acceleration_slope" : "ground_acceleration", text);
         return fmi2Discard;
     }
     d = h - inst->model.h;
     if (!(d <= inst->model.h_tol && -d <= inst->model.h_tol)) {
         if (model_select(&inst->model, h, why, sizeof why)) {
-            logf_(inst, fmi2Discard, CAT_DISCARD, "fmi2DoStep at t = %.17g: %s", t, why);
+            logf_(inst, fmi2Discard, CAT_DISCARD, "fmi2DoStep at t = %s: %s", at, why);
             return fmi2Discard;
         }
     }
@@ -414,8 +427,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     for (j = 0; j < MODEL_N_STATE; j++)
         if (!isfinite(r[VR_FIRST_OUTPUT + j])) {  /* keep the state of before the step */
             memcpy(r + VR_FIRST_OUTPUT, before, sizeof before);
-            logf_(inst, fmi2Discard, CAT_DISCARD, "fmi2DoStep at t = %.17g: the state "
-                  "becomes non-finite (input %.17g m/s2); the step is discarded", t, u);
+            model_repr_double(u, text, sizeof text);
+            model_repr_double(slope, text2, sizeof text2);
+            logf_(inst, fmi2Discard, CAT_DISCARD, "fmi2DoStep at t = %s: the state after the "
+                  "step is not finite (ground_acceleration = %s, ground_acceleration_slope = "
+                  "%s: an input too large for the model); the step is discarded and the state "
+                  "kept", at, text, text2);
             return fmi2Discard;
         }
     inst->time = t + h;

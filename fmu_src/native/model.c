@@ -17,7 +17,7 @@
 
 /* -- printing a double as Python's repr does (messages match the Python kernel's) ---------- */
 
-static void repr_double(double x, char *out, size_t size) {
+void model_repr_double(double x, char *out, size_t size) {
     char digits[40];
     int p, exponent;
     if (isnan(x)) { snprintf(out, size, "nan"); return; }
@@ -48,7 +48,7 @@ static int fail(char *msg, size_t size, int vr, const char *value, const char *r
 
 static int fail_real(char *msg, size_t size, int vr, double x, const char *requirement) {
     char text[40];
-    repr_double(x, text, sizeof text);
+    model_repr_double(x, text, sizeof text);
     return fail(msg, size, vr, text, requirement);
 }
 
@@ -89,7 +89,7 @@ int model_validate(const double *r, const int *i, char *msg, size_t size) {
             return fail_real(msg, size, VR_NEWMARK_GAMMA, g,
                              ">= 1/2 (unconditional stability: 2 beta >= gamma >= 1/2)");
         if (2.0 * b < g) {
-            repr_double(g / 2, half, sizeof half);
+            model_repr_double(g / 2, half, sizeof half);
             snprintf(text, sizeof text, ">= gamma/2 = %s (unconditional stability: 2 beta >= "
                      "gamma >= 1/2)", half);
             return fail_real(msg, size, VR_NEWMARK_BETA, b, text);
@@ -405,7 +405,7 @@ const char *model_select(Model *md, double h, char *why, size_t size) {
     StepMap map;
     double probe[MODEL_N_OUTPUTS];
     if (!(h > 0.0 && isfinite(h))) {
-        repr_double(h, text, sizeof text);
+        model_repr_double(h, text, sizeof text);
         snprintf(why, size, "communication step size %s must be positive and finite", text);
         return why;
     }
@@ -430,7 +430,7 @@ const char *model_select(Model *md, double h, char *why, size_t size) {
             for (j = 0; j < MODEL_N_OUTPUTS; j++) if (!isfinite(probe[j])) bad = 1;
         }
         if (bad) {
-            repr_double(h, text, sizeof text);
+            model_repr_double(h, text, sizeof text);
             snprintf(why, size, "communication step size %s is unusable: its discrete map is "
                      "not finite; the step is discarded", text);
             return why;

@@ -12,6 +12,17 @@ from isofmu.motion import kanai_tajimi, step_inputs
 from isofmu.runner import FmuRunner
 from reference import TABLE_22_2, foh_response, mck, newmark_response, opensees_response
 
+
+# every test of this module runs on both FMUs, with the same tolerances (conftest.any_fmu)
+@pytest.fixture(scope="module")
+def fmu_path(any_fmu):
+    return any_fmu.path
+
+
+@pytest.fixture(scope="module")
+def unzipped(any_fmu):
+    return any_fmu.unzipped
+
 ACCELS = ["equipment.acceleration", "structure.acceleration", "base.acceleration"]
 DISPLACEMENTS = ["equipment.displacement", "structure.displacement", "base.displacement"]
 

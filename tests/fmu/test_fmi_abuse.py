@@ -16,6 +16,17 @@ from isofmu.fmu.structure_interface import OUTPUT_NAMES as OUTS
 from isofmu.runner import FmuRunner
 
 
+# every test of this module runs on both FMUs, with the same tolerances (conftest.any_fmu)
+@pytest.fixture(scope="module")
+def fmu_path(any_fmu):
+    return any_fmu.path
+
+
+@pytest.fixture(scope="module")
+def unzipped(any_fmu):
+    return any_fmu.unzipped
+
+
 @pytest.fixture(scope="module")
 def reference(fmu_path, unzipped):
     """Outputs of a plain 60-step run in a fresh instance: what every later instance must give."""
@@ -43,7 +54,7 @@ DISCARDED_STEPS = [
     (-1.0, {}, "communication step size -1.0 must be positive and finite"),
     (math.nan, {}, "communication step size nan must be positive and finite"),
     (math.inf, {}, "communication step size inf must be positive and finite"),
-    (1.7e308, {}, "communication step size 1.7e+308 is unusable: its discrete map cannot"),
+    (1.7e308, {}, "communication step size 1.7e+308 is unusable: its discrete map"),
     (1e300, {"integrator": 2}, "communication step size 1e+300 is unusable: its discrete map "
                                "is not finite"),
 ]
@@ -85,7 +96,10 @@ def test_parameters_without_a_finite_map_discard_the_step(fmu_path, unzipped, re
 
 @pytest.mark.parametrize("when", ["instantiated", "initialisation", "terminated"])
 @pytest.mark.parametrize("h", [0.02, -1.0])
-def test_do_step_outside_the_step_state_is_discarded(fmu_path, unzipped, reference, when, h):
+def test_do_step_outside_the_step_state_is_refused(any_fmu, fmu_path, unzipped, reference, when,
+                                                   h):
+    """FMI 2.0: a call in the wrong state is an error. pythonfmu 0.7.0 cannot return fmi2Error
+    and discards the step; the native FMU returns fmi2Error."""
     r = FmuRunner(fmu_path, "early", unzipped)
     try:
         if when != "instantiated":
@@ -95,7 +109,7 @@ def test_do_step_outside_the_step_state_is_discarded(fmu_path, unzipped, referen
             r.fmu.exitInitializationMode()
             steps(r, ACCEL[:3])
             r.fmu.terminate()
-        assert r.do_step_status(0.0, h) == 2
+        assert r.do_step_status(0.0, h) == any_fmu.wrong_state_step
         state = {"instantiated": "instantiated", "terminated": "terminated"}.get(
             when, "initialisation")
         assert logged(r, f"called in the {state} state"), r.messages
@@ -141,57 +155,65 @@ REFUSED_CALLS = [
 
 @pytest.mark.parametrize("call,words", [c[1:] for c in REFUSED_CALLS],
                          ids=[c[0] for c in REFUSED_CALLS])
-def test_refused_call_is_fatal_with_a_log_line_and_the_process_goes_on(fmu_path, unzipped,
-                                                                       reference, call, words):
+def test_refused_call_is_refused_with_a_log_line_and_the_process_goes_on(any_fmu, fmu_path,
+                                                                         unzipped, reference,
+                                                                         call, words):
     """pythonfmu 0.7.0 reports a refusal (an exception) as fmi2Fatal, the closest it gets to
-    FMI's fmi2Error; the host frees the instance and the next one works normally."""
+    FMI's fmi2Error, which the native FMU returns; the host frees the instance and the next one
+    works normally."""
     r = FmuRunner(fmu_path, "abuse", unzipped)
     r.initialize()
     steps(r, ACCEL[:3])
     with pytest.raises(FMICallException) as err:
         call(r)
-    assert err.value.status == 4
+    assert err.value.status == any_fmu.refusal
     assert logged(r, *words), r.messages
     r.fmu.freeInstance()
     fresh_instance_works(fmu_path, unzipped, reference)
 
 
-def test_setting_a_real_on_an_integer_parameter_is_refused(fmu_path, unzipped, reference):
+def test_setting_a_real_on_an_integer_parameter_is_refused(any_fmu, fmu_path, unzipped,
+                                                           reference):
     r = FmuRunner(fmu_path, "abuse", unzipped)
     r.fmu.setupExperiment(startTime=0.0)
     r.fmu.enterInitializationMode()
     with pytest.raises(FMICallException) as err:
         r.fmu.setReal([r.vr("integrator")], [2.0])
-    assert err.value.status == 4
+    assert err.value.status == any_fmu.refusal
     assert logged(r, "fmi2SetReal", f"[{r.vr('integrator')}]", "not Real variables")
     r.fmu.freeInstance()
     fresh_instance_works(fmu_path, unzipped, reference)
 
 
-def test_raw_get_and_set_of_an_unknown_value_reference(fmu_path, unzipped, reference):
+def test_raw_get_and_set_of_an_unknown_value_reference(any_fmu, fmu_path, unzipped, reference):
     """The raw C calls (no fmpy check): the status comes back as fmi2Fatal, no crash."""
     r = FmuRunner(fmu_path, "raw", unzipped)
     r.initialize()
     vr = (fmi2ValueReference * 1)(10_000)
     value = (fmi2Real * 1)(1.0)
-    assert r._raw["fmi2GetReal"](r.fmu.component, vr, 1, value) == 4
+    assert r._raw["fmi2GetReal"](r.fmu.component, vr, 1, value) == any_fmu.refusal
     assert logged(r, "fmi2GetReal", "[10000]")
     r.fmu.freeInstance()
     r = FmuRunner(fmu_path, "raw", unzipped)
     r.initialize()
-    assert r._raw["fmi2SetReal"](r.fmu.component, vr, 1, value) == 4
+    assert r._raw["fmi2SetReal"](r.fmu.component, vr, 1, value) == any_fmu.refusal
     assert logged(r, "fmi2SetReal", "[10000]")
     r.fmu.freeInstance()
     fresh_instance_works(fmu_path, unzipped, reference)
 
 
-def test_a_state_that_is_not_one_is_refused(fmu_path, unzipped, reference):
+def test_a_state_that_is_not_one_is_refused(any_fmu, fmu_path, unzipped, reference):
+    """pythonfmu's serialized state is JSON, decoded (and refused) by fmi2SetFMUstate; the native
+    one is a checked binary blob, refused by fmi2DeSerializeFMUstate already."""
     r = FmuRunner(fmu_path, "state", unzipped)
     r.initialize()
-    state = r.fmu.deSerializeFMUstate(b"\xff not json at all")
     with pytest.raises(FMICallException) as err:
+        state = r.fmu.deSerializeFMUstate(b"\xff not json at all")
         r.fmu.setFMUstate(state)
-    assert err.value.status == 4
-    assert logged(r, "fmi2SetFMUstate: not a state of this FMU", "cannot be decoded")
+    assert err.value.status == any_fmu.refusal
+    if any_fmu.kind == "pythonfmu":
+        assert logged(r, "fmi2SetFMUstate: not a state of this FMU", "cannot be decoded")
+    else:
+        assert logged(r, "fmi2DeSerializeFMUstate: not a state of this FMU")
     r.fmu.freeInstance()
     fresh_instance_works(fmu_path, unzipped, reference)

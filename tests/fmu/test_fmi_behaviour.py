@@ -16,6 +16,17 @@ from isofmu.runner import FmuError, FmuRunner
 from reference import mck, state_space
 from scipy.linalg import expm
 
+
+# every test of this module runs on both FMUs, with the same tolerances (conftest.any_fmu)
+@pytest.fixture(scope="module")
+def fmu_path(any_fmu):
+    return any_fmu.path
+
+
+@pytest.fixture(scope="module")
+def unzipped(any_fmu):
+    return any_fmu.unzipped
+
 RNG = np.random.default_rng(7)
 ACCEL = RNG.normal(size=400) * 2.0
 
@@ -170,12 +181,14 @@ BAD_PARAMETERS = [
 
 
 @pytest.mark.parametrize("params,message", BAD_PARAMETERS)
-def test_bad_parameter_fails_initialisation_with_a_log_line(fmu_path, unzipped, params, message):
+def test_bad_parameter_fails_initialisation_with_a_log_line(any_fmu, fmu_path, unzipped, params,
+                                                            message):
     r = FmuRunner(fmu_path, unzip_dir=unzipped)
     with pytest.raises(FmuError) as err:  # the runner's wrap of fmpy's FMICallException
         r.initialize(params)
     assert err.value.function == "fmi2ExitInitializationMode"
-    assert err.value.status == 4  # fmi2Fatal: pythonfmu 0.7.0 maps exceptions to it
+    # pythonfmu 0.7.0 maps exceptions to fmi2Fatal; the native FMU returns fmi2Error
+    assert err.value.status == any_fmu.refusal
     assert any(message in m for _, _, m in r.messages), r.messages
     r.fmu.freeInstance()
     # the process goes on: a new instance works normally
@@ -216,12 +229,12 @@ def test_many_instantiate_run_free_cycles_in_one_process(fmu_path, unzipped, elc
 
 @pytest.mark.parametrize("name,value", [("equipment.mass", 10.0), ("structure.acceleration", 1.0),
                                         ("natural_frequency[1]", 3.0)])
-def test_setting_what_cannot_be_set_is_refused(fmu_path, unzipped, name, value):
+def test_setting_what_cannot_be_set_is_refused(any_fmu, fmu_path, unzipped, name, value):
     r = FmuRunner(fmu_path, unzip_dir=unzipped)
     r.initialize()
     with pytest.raises(FMICallException) as err:
         r.set({name: value})
-    assert err.value.status == 4  # the closest pythonfmu reaches to the prescribed fmi2Error
+    assert err.value.status == any_fmu.refusal  # pythonfmu: fmi2Fatal, native: fmi2Error
     assert any(name in m and ("fixed after initialisation" in m or "cannot be set" in m)
                for _, _, m in r.messages), r.messages
     r.fmu.freeInstance()
@@ -230,10 +243,11 @@ def test_setting_what_cannot_be_set_is_refused(fmu_path, unzipped, name, value):
         assert fresh.get(["equipment.mass"]) == {"equipment.mass": 4000.0}
 
 
-def test_a_discarded_step_reports_terminated_as_pythonfmu_does(runner):
+def test_a_discarded_step_reports_terminated_as_prescribed(any_fmu, runner):
     """pythonfmu 0.7.0's wrapper answers fmi2GetBooleanStatus(fmi2Terminated) with true after
-    any fmi2Discard, so a master that follows FMI 2.0 ends the run there (fmpy does). The last
-    successful time is right, and the instance itself still takes a retried step."""
+    any fmi2Discard, so a master that follows FMI 2.0 ends the run there (fmpy does); the native
+    FMU answers false (the model never asks to end the simulation). The last successful time is
+    right, and the instance itself still takes a retried step."""
     import ctypes
     from fmpy.fmi2 import fmi2Boolean, fmi2LastSuccessfulTime, fmi2Real, fmi2Terminated
     runner.initialize()
@@ -248,6 +262,7 @@ def test_a_discarded_step_reports_terminated_as_pythonfmu_does(runner):
     fmu.setReal(vin, [1.0])
     assert runner.do_step_status(0.0, 0.02) == 0 and status() == (False, 0.02)
     fmu.setReal(vin, [math.nan])
-    assert runner.do_step_status(0.02, 0.02) == 2 and status() == (True, 0.02)
+    assert runner.do_step_status(0.02, 0.02) == 2
+    assert status() == (any_fmu.kind == "pythonfmu", 0.02)
     fmu.setReal(vin, [1.0])
     assert runner.do_step_status(0.02, 0.02) == 0

@@ -12,6 +12,18 @@ from isofmu.fmu.structure_interface import CALCULATED
 from reference import (TABLE_22_2, damped_transmissibility, foh_response, mck, newmark_held_response,
                        zoh_response)
 
+
+# every test of this module runs on both FMUs, with the same tolerances (conftest.any_fmu)
+@pytest.fixture(scope="module")
+def fmu_path(any_fmu):
+    return any_fmu.path
+
+
+@pytest.fixture(scope="module")
+def unzipped(any_fmu):
+    return any_fmu.unzipped
+
+
 ACCELS = ["equipment.acceleration", "structure.acceleration", "base.acceleration"]
 STATE = ["equipment.displacement", "structure.displacement", "base.displacement",
          "equipment.velocity", "structure.velocity", "base.velocity"]

@@ -21,6 +21,17 @@ from isofmu.fmu import kernel
 from isofmu.fmu.structure_interface import OUTPUT_NAMES as OUTS
 from isofmu.runner import FmuRunner
 
+
+# every test of this module runs on both FMUs, with the same tolerances (conftest.any_fmu)
+@pytest.fixture(scope="module")
+def fmu_path(any_fmu):
+    return any_fmu.path
+
+
+@pytest.fixture(scope="module")
+def unzipped(any_fmu):
+    return any_fmu.unzipped
+
 PAGE = os.sysconf("SC_PAGE_SIZE")
 
 
