@@ -1,4 +1,5 @@
-"""The built FMU's model description: schema and rule validation, units, structure, docs."""
+"""The built FMUs' model descriptions: schema and rule validation, units, structure, docs. Both
+FMUs (conftest.any_fmu) but for the pythonfmu FMU's Python code."""
 
 import os
 import shutil
@@ -15,11 +16,12 @@ from isofmu.fmus import STRUCTURE
 
 
 @pytest.fixture(scope="module")
-def md(fmu_path):
-    return model_description_xml(fmu_path)
+def md(any_fmu):
+    return model_description_xml(any_fmu.path)
 
 
-def test_fmpy_validate_reports_no_problems(fmu_path):
+def test_fmpy_validate_reports_no_problems(any_fmu):
+    fmu_path = any_fmu.path
     assert validate_fmu(str(fmu_path)) == []
     # and the command line, which exits with the number of problems
     run = subprocess.run([sys.executable, "-m", "fmpy", "validate", str(fmu_path)],
@@ -27,7 +29,8 @@ def test_fmpy_validate_reports_no_problems(fmu_path):
     assert run.returncode == 0, run.stdout + run.stderr
 
 
-def test_vdmcheck2_finds_no_errors(fmu_path):
+def test_vdmcheck2_finds_no_errors(any_fmu):
+    fmu_path = any_fmu.path
     if not (shutil.which("java") and shutil.which("mvn")):
         if os.environ.get("ISOFMU_REQUIRE_VDMCHECK"):
             pytest.fail("VDMCheck2 needs java and mvn, and CI requires it")
@@ -37,12 +40,13 @@ def test_vdmcheck2_finds_no_errors(fmu_path):
     assert run.returncode == 0 and "No errors found." in run.stdout, run.stdout + run.stderr
 
 
-def test_capabilities(md):
+def test_capabilities(any_fmu, md):
     cs = md.find("CoSimulation").attrib
     assert cs["needsExecutionTool"] == "false"
     assert cs["canHandleVariableCommunicationStepSize"] == "true"
     assert cs["canGetAndSetFMUstate"] == "true" and cs["canSerializeFMUstate"] == "true"
-    assert cs["canInterpolateInputs"] == "false"  # pythonfmu lacks fmi2SetRealInputDerivatives
+    # pythonfmu lacks fmi2SetRealInputDerivatives; the native FMU has it
+    assert cs["canInterpolateInputs"] == ("true" if any_fmu.kind == "native" else "false")
     de = md.find("DefaultExperiment").attrib
     assert float(de["startTime"]) == 0.0 and float(de["stopTime"]) == 53.76
     assert float(de["stepSize"]) == 0.02
@@ -104,13 +108,31 @@ def test_model_structure_is_complete_and_outputs_have_no_direct_feedthrough(md):
     assert index["ground_acceleration"] not in " ".join(initial.values()).split()
 
 
-def test_documentation_inside_the_fmu(fmu_path, md):
-    with zipfile.ZipFile(fmu_path) as z:
+def test_documentation_inside_the_fmu(any_fmu, md):
+    with zipfile.ZipFile(any_fmu.path) as z:
         doc = z.read("documentation/index.html").decode()
     for sv in md.find("ModelVariables"):
         assert f"<code>{sv.get('name')}</code>" in doc
-    assert "LD_PRELOAD" in doc and "PYTHONHOME" in doc and "held" in doc and "eq. 22.11" in doc
-    assert "m/s2" in doc
+    assert "held" in doc and "eq. 22.11" in doc and "m/s2" in doc
+    if any_fmu.kind == "pythonfmu":  # what a host without an interpreter must do
+        assert "LD_PRELOAD" in doc and "PYTHONHOME" in doc
+
+
+def test_the_native_binary_needs_no_python(native_fmu_path, tmp_path):
+    """The native FMU's library links nothing but the C library and libm: no libpython (so no
+    LD_PRELOAD or PYTHONHOME in a host without an interpreter)."""
+    if shutil.which("readelf") is None:
+        pytest.skip("needs readelf")
+    with zipfile.ZipFile(native_fmu_path) as z:
+        names = [n for n in z.namelist() if n.startswith("binaries/")]
+        assert names == ["binaries/linux64/IsolatedStructureEquipmentNative.so"]
+        z.extract(names[0], tmp_path)
+        assert not [n for n in z.namelist() if n.startswith("resources/")]
+    dyn = subprocess.run(["readelf", "-d", str(tmp_path / names[0])], capture_output=True,
+                         text=True, check=True).stdout
+    needed = sorted(line.split("[")[1].split("]")[0] for line in dyn.splitlines()
+                    if "(NEEDED)" in line)
+    assert needed and all(n.startswith(("libc.so", "libm.so")) for n in needed), needed
 
 
 def test_fmu_code_runs_on_the_standard_library_alone(unzipped):
