@@ -424,17 +424,19 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     }
     memcpy(before, r + VR_FIRST_OUTPUT, sizeof before);
     model_step(&inst->model, r + VR_FIRST_OUTPUT, u, slope);
-    for (j = 0; j < MODEL_N_STATE; j++)
-        if (!isfinite(r[VR_FIRST_OUTPUT + j])) {  /* keep the state of before the step */
-            memcpy(r + VR_FIRST_OUTPUT, before, sizeof before);
-            model_repr_double(u, text, sizeof text);
-            model_repr_double(slope, text2, sizeof text2);
-            logf_(inst, fmi2Discard, CAT_DISCARD, "fmi2DoStep at t = %s: the state after the "
-                  "step is not finite (ground_acceleration = %s, ground_acceleration_slope = "
-                  "%s: an input too large for the model); the step is discarded and the state "
-                  "kept", at, text, text2);
-            return fmi2Discard;
-        }
+    /* every output but the peaks (which follow them), summed in the Python kernel's order: a
+     * non-finite acceleration or force discards the step as a non-finite state does */
+    for (d = 0.0, j = VR_FIRST_OUTPUT; j < VR_EQUIPMENT_PEAK_ACCELERATION; j++) d += r[j];
+    if (!isfinite(d)) {  /* keep the state of before the step */
+        memcpy(r + VR_FIRST_OUTPUT, before, sizeof before);
+        model_repr_double(u, text, sizeof text);
+        model_repr_double(slope, text2, sizeof text2);
+        logf_(inst, fmi2Discard, CAT_DISCARD, "fmi2DoStep at t = %s: the state after the "
+              "step is not finite (ground_acceleration = %s, ground_acceleration_slope = "
+              "%s: an input too large for the model); the step is discarded and the state "
+              "kept", at, text, text2);
+        return fmi2Discard;
+    }
     inst->time = t + h;
     return fmi2OK;
 }

@@ -63,10 +63,20 @@ static int is_mass(int vr) {
     return vr == VR_EQUIPMENT_MASS || vr == VR_STRUCTURE_MASS || vr == VR_BASE_MASS;
 }
 
+/* substeps' max in the interface table (structure_interface.py; interface.h carries no max):
+ * a step takes that many substeps, and 2**31 - 1 of them never ends. Checked first, as the
+ * pythonfmu FMU does (structure_fmu._kernel). */
+#define MODEL_MAX_SUBSTEPS 10000
+
 int model_validate(const double *r, const int *i, char *msg, size_t size) {
     size_t k;
     double g = r[VR_NEWMARK_GAMMA], b = r[VR_NEWMARK_BETA];
     char text[128], half[40];
+    if (i[VR_SUBSTEPS] > MODEL_MAX_SUBSTEPS) {
+        snprintf(text, sizeof text, "%d", i[VR_SUBSTEPS]);
+        snprintf(half, sizeof half, "an integer from 1 to %d", MODEL_MAX_SUBSTEPS);
+        return fail(msg, size, VR_SUBSTEPS, text, half);
+    }
     for (k = 0; k < sizeof PHYSICAL / sizeof PHYSICAL[0]; k++) {
         int vr = PHYSICAL[k];
         double x = r[vr];

@@ -44,13 +44,15 @@ def run_in_process(fmu, body):
 
 
 @pytest.fixture(params=["structure", "source"])
-def any_fmu(request, fmu_path, source_fmu):
+def json_fmu(request, fmu_path, source_fmu):
+    """The two pythonfmu FMUs, whose serialized state is JSON (the native FMU's is a checked
+    binary blob: test_native_fmu.py)."""
     return fmu_path if request.param == "structure" else source_fmu[0]
 
 
 @pytest.mark.parametrize("depth", [1000, 100_000])
-def test_a_state_nested_too_deep_is_refused_and_the_instance_freed(any_fmu, depth):
-    lines = run_in_process(any_fmu, f"""
+def test_a_state_nested_too_deep_is_refused_and_the_instance_freed(json_fmu, depth):
+    lines = run_in_process(json_fmu, f"""
 state = r.fmu.deSerializeFMUstate(b"[" * {depth} + b"]" * {depth})
 print(fatal(r.fmu.setFMUstate, state))
 print(logged("fmi2SetFMUstate: not a state of this FMU", "cannot be decoded"))
@@ -71,8 +73,8 @@ WRONG_STATES = [  # (change to the state's JSON, what the log names)
 
 
 @pytest.mark.parametrize("change,why", WRONG_STATES)
-def test_a_state_with_wrong_types_or_sizes_is_refused_and_values_kept(any_fmu, change, why):
-    lines = run_in_process(any_fmu, f"""
+def test_a_state_with_wrong_types_or_sizes_is_refused_and_values_kept(json_fmu, change, why):
+    lines = run_in_process(json_fmu, f"""
 vrs = list(range(len(r.md.modelVariables)))
 reals = [v.valueReference for v in r.md.modelVariables if v.type == "Real"]
 before = r.fmu.getReal(reals)
@@ -102,8 +104,8 @@ print(logged("parameter substeps = 20000 is invalid: it must be an integer from 
 
 
 @pytest.mark.parametrize("integrator", [1, 2])
-def test_a_step_whose_state_is_not_finite_is_discarded_and_the_state_kept(fmu_path, integrator):
-    lines = run_in_process(fmu_path, f"""
+def test_a_step_whose_state_is_not_finite_is_discarded_and_the_state_kept(any_fmu, integrator):
+    lines = run_in_process(any_fmu.path, f"""
 r.initialize({{"integrator": {integrator}}})
 vin = [r.vr("ground_acceleration")]
 outs = [v.valueReference for v in r.md.modelVariables if v.causality == "output"]
@@ -126,9 +128,9 @@ print(r.do_step_status(0.1, 0.02))
 
 @pytest.mark.parametrize("value,seen", [(20000, 20000), (2**31 - 1, 2**31 - 1),
                                         (10**30, 2**30)])
-def test_substeps_above_the_maximum_fail_initialisation(fmu_path, value, seen):
+def test_substeps_above_the_maximum_fail_initialisation(any_fmu, value, seen):
     """The declared maximum is 10 000; 10**30 reaches the FMU as ctypes' 32-bit truncation."""
-    lines = run_in_process(fmu_path, f"""
+    lines = run_in_process(any_fmu.path, f"""
 from isofmu.runner import FmuError
 try:
     r.initialize({{"substeps": {value}}})
@@ -137,7 +139,7 @@ except FmuError as err:
     print(err.function, err.status)
 print(logged("parameter substeps = {seen} is invalid: it must be an integer from 1 to 10000"))
 """)
-    assert lines == ["fmi2ExitInitializationMode 4", "True"]
+    assert lines == [f"fmi2ExitInitializationMode {any_fmu.refusal}", "True"]
 
 
 def test_the_model_description_declares_the_substeps_maximum(fmu_path):
