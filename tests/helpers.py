@@ -163,3 +163,30 @@ def coarse_sweep(tmp_path, count=9, name="s.toml"):
     p = tmp_path / name
     p.write_text(COARSE_SWEEP.format(record=ELCENTRO, count=count))
     return p
+
+
+# -- parameter sets for property-based tests ---------------------------------------------------
+
+def physical_parameters(factor=100.0, damped=True):
+    """A hypothesis strategy of valid parameter sets around Table 22.2: every mass and
+    stiffness within factor of it (log-uniform), damping ratios 0-30 % (or none), isolated or
+    fixed base (the strategy of tests/kernel/test_kernel_properties.py)."""
+    import math
+
+    from hypothesis import strategies as st
+
+    from isofmu.fmu import structure_interface as interface
+
+    @st.composite
+    def draw_parameters(draw):
+        p = dict(interface.DEFAULTS)
+        for k, m, _ in GROUPS.values():
+            for name in (k, m):
+                p[name] = interface.DEFAULTS[name] * factor ** draw(st.floats(-1.0, 1.0))
+        for k, m, c in GROUPS.values():
+            zeta = draw(st.floats(0.0, 0.3)) if damped else 0.0
+            p[c] = 2.0 * zeta * math.sqrt(p[k] * p[m])
+        p["fixed_base"] = draw(st.booleans())
+        return p
+
+    return draw_parameters()

@@ -1,0 +1,69 @@
+"""The native FMU against the pythonfmu FMU, property-based: every output after every step equal
+to 1e-12 of that output's peak, over random parameter sets around Table 22.2, both integrators
+(with substeps), isolated and fixed base, zero- and first-order hold (the slope as the
+ground_acceleration_slope input, or for the native FMU through fmi2SetRealInputDerivatives),
+and a step size that changes mid-run."""
+
+import ctypes
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from helpers import FAST, physical_parameters
+from isofmu.fmu.structure_interface import OUTPUT_NAMES
+from isofmu.runner import FmuRunner
+
+
+@pytest.fixture(scope="module")
+def runners(pythonfmu_path, pythonfmu_unzipped, native_fmu_path, native_unzipped):
+    """One instance of each FMU, reset for every example."""
+    py = FmuRunner(pythonfmu_path, "pythonfmu", pythonfmu_unzipped)
+    native = FmuRunner(native_fmu_path, "native", native_unzipped)
+    yield py, native
+    py.close()
+    native.close()
+
+
+def run(r, params, accel, slopes, steps, derivatives=False):
+    """Initialise with params and step through accel/slopes (None: zero-order hold) with the
+    step sizes steps; the outputs after every step, one row per step."""
+    r.initialize(params)
+    fmu = r.fmu
+    vin, vslope = r.vr("ground_acceleration"), r.vr("ground_acceleration_slope")
+    vrs = [r.vr(o) for o in OUTPUT_NAMES]
+    dvr, order, value = (ctypes.c_uint * 1)(vin), (ctypes.c_int * 1)(1), (ctypes.c_double * 1)()
+    rows, t = [], 0.0
+    for u, s, h in zip(accel, slopes, steps):
+        if derivatives:
+            fmu.setReal([vin], [u])
+            value[0] = s
+            assert fmu.dll.fmi2SetRealInputDerivatives(fmu.component, dvr, 1, order, value) == 0
+        else:
+            fmu.setReal([vin, vslope], [u, s])
+        assert r.do_step_status(t, h) == 0, r.messages[-3:]
+        rows.append(fmu.getReal(vrs))
+        t += h
+    return np.array(rows)
+
+
+@settings(FAST, max_examples=200)
+@given(params=physical_parameters(), integrator=st.sampled_from([1, 2]),
+       substeps=st.integers(1, 4), hold=st.sampled_from(["zero", "linear", "derivatives"]),
+       h1=st.floats(1e-3, 0.1), h2=st.floats(1e-3, 0.1), n1=st.integers(1, 60),
+       n2=st.integers(1, 60), seed=st.integers(0, 2**32 - 1))
+def test_native_equals_pythonfmu_to_1e12_of_every_peak(runners, params, integrator, substeps,
+                                                      hold, h1, h2, n1, n2, seed):
+    params = dict(params, integrator=integrator, substeps=substeps)
+    rng = np.random.default_rng(seed)
+    steps = [h1] * n1 + [h2] * n2
+    accel = rng.normal(size=n1 + n2) * 3.0
+    slopes = (np.zeros(n1 + n2) if hold == "zero" else
+              np.diff(np.append(accel, rng.normal() * 3.0)) / steps)
+    py, native = runners
+    ref = run(py, params, accel, slopes, steps)
+    got = run(native, params, accel, slopes, steps, derivatives=hold == "derivatives")
+    peak = np.max(np.abs(ref), axis=0)
+    err = np.max(np.abs(got - ref), axis=0)
+    assert np.all(err <= 1e-12 * peak), dict(zip(OUTPUT_NAMES, err / np.where(peak > 0, peak, 1)))
