@@ -175,3 +175,34 @@ def test_isofmu_run_and_sweep_take_the_native_fmu(native_fmu, fmu_path, tmp_path
                          "--out", str(out), "--fmu", str(fmu)]) == 0
         rows.append(np.genfromtxt(out / "sweep.csv", delimiter=",", skip_header=1)[:, 3:])
     assert np.allclose(rows[0], rows[1], rtol=1e-12, atol=0)
+
+
+def test_fmpy_set_input_derivatives_is_broken_in_0_3_32(native_fmu, elcentro_scaled):
+    """simulate_fmu(..., set_input_derivatives=True) cannot give the native FMU the converged
+    (first-order hold) response in fmpy 0.3.32, for two reasons this test pins, so that a fixed
+    fmpy shows up here (then: assert the converged response, as the test above does through
+    fmi2SetRealInputDerivatives directly):
+
+    1. fmpy/simulation.py's Input allocates ``derivatives=(value_type * 9)()`` per variable type
+       and assigns ``derivatives[:] = d``, which fails unless there are exactly 9 continuous
+       Real inputs: the FMU's two (ground_acceleration and its slope) raise ValueError.
+    2. At a sample time Input.interpolate returns the derivative of the segment to the LEFT of
+       it (np.searchsorted finds the sample itself), while the step starting there needs the
+       slope of the segment to the right.
+    """
+    import fmpy
+    from fmpy.simulation import Input
+    assert fmpy.__version__ == "0.3.32" or pytest.skip(f"fmpy {fmpy.__version__}: re-check")
+    t, a = elcentro_scaled
+    t, a = t[:200], a[:200]
+    sig = np.array(list(zip(t, a, np.zeros_like(a))),
+                   dtype=[("time", float), ("ground_acceleration", float),
+                          ("ground_acceleration_slope", float)])
+    with pytest.raises(ValueError, match="same size"):  # 2 derivatives into a 9-array
+        fmpy.simulate_fmu(str(native_fmu), stop_time=t[-1], output_interval=0.02, input=sig,
+                          set_input_derivatives=True, output=["structure.acceleration"])
+    table = np.array([a])
+    k = 50
+    _, d = Input.interpolate(time=t[k], t=t, table=table)
+    left, right = (a[k] - a[k - 1]) / 0.02, (a[k + 1] - a[k]) / 0.02
+    assert left != right and d[0] == pytest.approx(left, rel=1e-9)
