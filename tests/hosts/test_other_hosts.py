@@ -6,7 +6,8 @@
 * tests/c_host/host.c: a plain C FMI 2.0 co-simulation master compiled here with gcc against the
   standard's headers shipped with fmpy. It runs in a process with no Python of its own, so the
   CPython shared library is preloaded and PYTHONHOME points at a Python home that holds the
-  standard library only (no site-packages): the FMU needs nothing else.
+  standard library only (no site-packages): the FMU needs nothing else. The native FMU runs
+  there with an empty environment (no LD_PRELOAD, PYTHONHOME or PATH); libcosim runs both.
 
 Both hosts use fmpy's semantics: the input value of record row n is set at t_n and held over
 doStep(t_n, h). Every output must agree with fmpy to 1e-12 of its peak. (Both hosts hold the
@@ -77,7 +78,8 @@ def assert_agrees(got, ref, outputs):
 # -- libcosim ----------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("case", list(CASES))
-def test_libcosim_matches_fmpy(fmu_path, elcentro, model, fmpy_reference, case, capfd):
+def test_libcosim_matches_fmpy(any_fmu, elcentro, model, fmpy_reference, case, capfd):
+    """Both FMUs in libcosim against fmpy on the pythonfmu FMU."""
     from libcosimpy.CosimEnums import CosimErrorCode, CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -88,6 +90,7 @@ def test_libcosim_matches_fmpy(fmu_path, elcentro, model, fmpy_reference, case, 
 
     _, a = elcentro
     md, _, outputs = model
+    fmu_path = any_fmu.path
     n_steps = len(a) - 1
     log_output_level(CosimLogLevel.WARNING)
 
@@ -186,8 +189,11 @@ def stdlib_home(tmp_path_factory):
     return home
 
 
-def host_args(c_host, unzipped, model, t, a, tmp_path, params):
-    md, vars_, outputs = model
+def host_args(c_host, unzipped, model, t, a, tmp_path, params, md=None):
+    """The C host's command line; md: the model description of the FMU in unzipped, if it is
+    not model's (model's names and value references are both FMUs')."""
+    _, vars_, outputs = model
+    md = md or model[0]
     inp, out = tmp_path / "input.csv", tmp_path / "output.csv"
     with open(inp, "w") as f:
         f.write("time,ground_acceleration\n")
@@ -284,3 +290,23 @@ def test_c_host_gets_the_fmus_log_messages(c_host, unzipped, model, elcentro, li
             "equipment.mass = -1.0 is invalid: it must be positive") in run.stderr, run.stderr
     # pythonfmu 0.7.0 maps the exception to fmi2Fatal (see test_fmi_behaviour.py)
     assert "host: fmi2ExitInitializationMode returned fmi2Fatal" in run.stderr, run.stderr
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_c_host_runs_the_native_fmu_without_python(c_host, native_fmu_path, native_unzipped,
+                                                  model, elcentro, fmpy_reference, tmp_path,
+                                                  case):
+    """The native FMU in the C host with an empty environment: no LD_PRELOAD, no PYTHONHOME, no
+    PATH; every output equals fmpy's run of the pythonfmu FMU to 1e-12 of its peak."""
+    t, a = elcentro
+    md = fmpy.read_model_description(str(native_fmu_path))
+    args, out = host_args(c_host, native_unzipped, model, t, a, tmp_path, CASES[case], md=md)
+    run = subprocess.run(args, env={}, capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, (run.returncode, run.stdout, run.stderr)
+    assert run.stdout.splitlines()[-1] == "host: unloaded cleanly", run.stdout
+    assert f"host: {len(t) - 1} steps" in run.stdout
+    assert "0 warnings, 0 log messages" in run.stdout and run.stderr == "", run.stderr
+    data = np.loadtxt(out, delimiter=",", skiprows=1)
+    ref = fmpy_reference(case)
+    assert np.allclose(data[:, 0], ref["time"], rtol=0, atol=1e-9)
+    assert_agrees(data[:, 1:], ref, model[2])
