@@ -164,3 +164,33 @@ def test_libcosim_ssp_matches_the_scenario_runner(ssp, scenario_run, ground_inpu
         i = int(np.argmax(np.abs(y)))
         assert abs(abs(y[i]) - peak["peak"]) <= RTOL * peak["peak"]
         assert got["time"][i] == pytest.approx(peak["time_s"], abs=1e-9)
+
+
+# -- the native structure FMU in the system ------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def native_ssp(source_fmu, native_fmu_path, tmp_path_factory):
+    return system.write_ssp(tmp_path_factory.mktemp("native_ssp"), source_fmu[0],
+                            native_fmu_path)
+
+
+def test_the_native_fmu_in_the_system_matches_the_scenario_runner(native_ssp, scenario_run,
+                                                                  fmpy_inputs_run, capfd):
+    """The same system with the native structure FMU (isofmu.system.write_ssp(...,
+    structure_fmu=)): libcosim and fmpy give what they give with the pythonfmu FMU, to 1e-9 of
+    each output's peak."""
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    with zipfile.ZipFile(native_ssp) as z:
+        assert b"IsolatedStructureEquipmentNative" in z.read(
+            "resources/IsolatedStructureEquipment.fmu")
+    log_output_level(CosimLogLevel.WARNING)
+    rows, _ = scenario_run
+    got, _ = system.run_libcosim(native_ssp, values=["building.bearing.stiffness"])
+    log = capfd.readouterr()
+    assert "SSP parameter set" not in log.out + log.err, log
+    errors = agreement(got, rows)
+    assert max(errors.values()) <= RTOL, errors
+    got = system.run_fmpy(native_ssp)
+    expected = np.column_stack([rows[1:, 0], fmpy_inputs_run[1:]])
+    errors = agreement(got, expected)
+    assert max(errors.values()) <= RTOL, errors
