@@ -194,3 +194,21 @@ def test_export_replaces_a_previous_export_and_checks_its_arguments(fmu_path, tm
     a_file.write_text("")
     with pytest.raises(crosscheck.CrossCheckError, match="not a folder"):
         crosscheck.export(a_file, fmu=fmu_path)
+
+
+def test_the_native_fmu_is_refused_by_the_export_for_its_model_identifier(native_fmu_path,
+                                                                         tmp_path, capsys):
+    """isofmu/crosscheck.py names the cross-check folder and files after the pythonfmu FMU's
+    model identifier (crosscheck.MODEL_NAME) and requires its binary, so ``isofmu
+    export-crosscheck --fmu <native>`` exits with 2 in one line naming the identifier and
+    writes nothing. Once the export takes the names from the FMU's own modelIdentifier, this
+    becomes the same layout test as the pythonfmu FMU's (under
+    IsolatedStructureEquipmentNative/), and the reference must agree likewise."""
+    from isofmu import cli
+    assert cli.main(["export-crosscheck", str(tmp_path / "xc"), "--fmu",
+                     str(native_fmu_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "modelIdentifier is 'IsolatedStructureEquipmentNative', expected " \
+           "'IsolatedStructureEquipment'" in err
+    assert not (tmp_path / "xc").exists() or not any((tmp_path / "xc").rglob("*.csv"))
