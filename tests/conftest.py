@@ -45,7 +45,11 @@ def pythonfmu_unzipped(pythonfmu_path, tmp_path_factory):
 @pytest.fixture(scope="session")
 def native_fmu_path(tmp_path_factory):
     """IsolatedStructureEquipmentNative.fmu (C99, no Python inside), built once in a separate
-    process as the pythonfmu FMU; skipped where gcc is missing."""
+    process as the pythonfmu FMU; skipped where gcc is missing. $ISOFMU_TEST_NATIVE_FMU names
+    another build of it instead (test_native_memory.py: the sanitizer build)."""
+    import os
+    if os.environ.get("ISOFMU_TEST_NATIVE_FMU"):
+        return Path(os.environ["ISOFMU_TEST_NATIVE_FMU"])
     if shutil.which("gcc") is None:
         pytest.skip("the native FMU needs gcc")
     from isofmu.fmus import NATIVE

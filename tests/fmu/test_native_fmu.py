@@ -6,14 +6,12 @@ part of the native-FMU issue: the whole FMU suite against both FMUs comes with i
 import ctypes
 import math
 import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from helpers import ROOT, model_description_xml
+from helpers import model_description_xml
 from isofmu.fmu.structure_interface import OUTPUT_NAMES
 from isofmu.fmus import NATIVE, STRUCTURE
 from isofmu.motion import step_inputs
@@ -25,11 +23,8 @@ pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 
 
 @pytest.fixture(scope="module")
-def native_fmu(tmp_path_factory):
-    dest = tmp_path_factory.mktemp("native") / f"{NATIVE.model_name}.fmu"
-    subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--only", "native", "--dest",
-                    str(dest)], check=True, cwd=ROOT)
-    return dest
+def native_fmu(native_fmu_path):
+    return native_fmu_path
 
 
 def test_the_native_fmu_validates_and_has_the_same_interface(native_fmu, fmu_path):
