@@ -33,7 +33,7 @@ from .build import ensure_built
 from .fmu import kernel
 from .fmu import structure_interface as interface
 from .fmus import STRUCTURE
-from .fmufile import model_description
+from .fmufile import interface_problem, model_description
 from .output import write_csv, write_text
 from .stats import peak
 
@@ -105,14 +105,17 @@ def _check_fmu(fmu, root):
     if root.get("fmiVersion") != FMI_VERSION:
         problems.append(f"fmiVersion is {root.get('fmiVersion')!r}, expected {FMI_VERSION!r}")
     cs = root.find("CoSimulation")
-    if cs is None:
-        problems.append("no CoSimulation element")
-    elif cs.get("modelIdentifier") != MODEL_NAME:
-        problems.append(f"modelIdentifier is {cs.get('modelIdentifier')!r}, expected "
-                        f"{MODEL_NAME!r} (the cross-check folder and file names use it)")
-    with zipfile.ZipFile(fmu) as z:
-        if f"binaries/{PLATFORM}/{MODEL_NAME}.so" not in z.namelist():
-            problems.append(f"no binaries/{PLATFORM}/{MODEL_NAME}.so")
+    model = cs.get("modelIdentifier") if cs is not None else None
+    if not model:
+        problems.append("no CoSimulation modelIdentifier (the cross-check folder and file "
+                        "names use it)")
+    else:
+        with zipfile.ZipFile(fmu) as z:
+            if f"binaries/{PLATFORM}/{model}.so" not in z.namelist():
+                problems.append(f"no binaries/{PLATFORM}/{model}.so")
+    mismatch = interface_problem(fmu, STRUCTURE.variables)  # any build of the structure
+    if mismatch is not None:
+        problems.append(f"not the structure's interface: it {mismatch}")
     names = {sv.get("name"): sv.get("causality") for sv in root.find("ModelVariables")}
     if names.get(INPUT) != "input":
         problems.append(f"no input {INPUT!r}")
@@ -208,14 +211,14 @@ def _value(x):
 
 
 def _readme(root, fmu_file, params, start, stop, step, record, record_samples, record_end,
-            peaks, pga, tool, version, platform):
+            peaks, pga, tool, version, platform, model=MODEL_NAME):
     n_steps = round((stop - start) / step)
     try:
         record_name = record.relative_to(paths.DATA).as_posix()
     except ValueError:
         record_name = record.name
     return README_TEMPLATE.format(
-        MODEL_NAME=MODEL_NAME, FMI_VERSION=FMI_VERSION, INPUT=INPUT, platform=platform,
+        MODEL_NAME=model, FMI_VERSION=FMI_VERSION, INPUT=INPUT, platform=platform,
         tool=tool, version=version, generation_tool=root.get("generationTool"),
         fmu_name=fmu_file.name, guid=root.get("guid"), model_version=root.get("version"),
         sha256=_sha256(fmu_file), license=root.get("license") or "see the project",
@@ -360,19 +363,20 @@ def export(dest, fmu=None, tool=TOOL, version=__version__, platform=PLATFORM, re
     ref = reference_response(params, accel[:n_steps], step)
     peaks = {name: peak(time, values) for name, values in ref.items()}
 
-    final = model_dir(dest, tool, version, platform)
+    model = root.find("CoSimulation").get("modelIdentifier")  # the folder and file names
+    final = model_dir(dest, tool, version, platform, model)
     final.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{MODEL_NAME}.", dir=final.parent))
+    stage = Path(tempfile.mkdtemp(prefix=f".{model}.", dir=final.parent))
     try:
-        shutil.copyfile(fmu, stage / f"{MODEL_NAME}.fmu")
-        write_table(stage / f"{MODEL_NAME}_in.csv", time, {INPUT: accel})
-        write_table(stage / f"{MODEL_NAME}_ref.csv", time, ref)
-        write_opt(stage / f"{MODEL_NAME}_ref.opt", start, stop, step)
+        shutil.copyfile(fmu, stage / f"{model}.fmu")
+        write_table(stage / f"{model}_in.csv", time, {INPUT: accel})
+        write_table(stage / f"{model}_ref.csv", time, ref)
+        write_opt(stage / f"{model}_ref.opt", start, stop, step)
         pga = max(abs(a) for a in accel)
         write_text(stage / "README.md",
-                   _readme(root, stage / f"{MODEL_NAME}.fmu", params, start, stop, step,
+                   _readme(root, stage / f"{model}.fmu", params, start, stop, step,
                            Path(record), len(full_time), full_time[-1], peaks, pga, tool,
-                           version, platform))
+                           version, platform, model))
         _put_in_place_validated(stage, final)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)

@@ -18,9 +18,6 @@
 
 #ifndef MODEL_GUID
 #include "model_guid.h" /* written by isofmu.build beside the sources shipped in the FMU */
-
-/* model.c's printing of a double as Python's repr does (log lines match the pythonfmu FMU's) */
-void model_repr_double(double x, char *out, size_t size);
 #endif
 
 /* -- the state machine (FMI 2.0.4 sec. 4.2.4) as masks -------------------------------------- */

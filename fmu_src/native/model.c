@@ -63,10 +63,10 @@ static int is_mass(int vr) {
     return vr == VR_EQUIPMENT_MASS || vr == VR_STRUCTURE_MASS || vr == VR_BASE_MASS;
 }
 
-/* substeps' max in the interface table (structure_interface.py; interface.h carries no max):
- * a step takes that many substeps, and 2**31 - 1 of them never ends. Checked first, as the
- * pythonfmu FMU does (structure_fmu._kernel). */
-#define MODEL_MAX_SUBSTEPS 10000
+/* substeps' max, declared in the interface table (MAX_VR_SUBSTEPS of interface.h): a step
+ * takes that many substeps, and 2**31 - 1 of them never ends. Checked first, as the pythonfmu
+ * FMU does. */
+#define MODEL_MAX_SUBSTEPS MAX_VR_SUBSTEPS
 
 int model_validate(const double *r, const int *i, char *msg, size_t size) {
     size_t k;

@@ -62,6 +62,9 @@ void model_step(const Model *model, double *out, double ag, double r);
 int model_exact_map(const Model *model, double h, StepMap *map);
 int model_newmark_map(const Model *model, double h, StepMap *map);
 
+/* x as Python's repr writes it (the log lines match the pythonfmu FMU's). */
+void model_repr_double(double x, char *out, size_t size);
+
 /* sizeof(Model), for callers through a foreign-function interface (the tests). */
 size_t model_sizeof(void);
 

@@ -125,7 +125,9 @@ def test_the_native_binary_needs_no_python(native_fmu_path, tmp_path):
         pytest.skip("needs readelf")
     with zipfile.ZipFile(native_fmu_path) as z:
         names = [n for n in z.namelist() if n.startswith("binaries/")]
-        assert names == ["binaries/linux64/IsolatedStructureEquipmentNative.so"]
+        assert "binaries/linux64/IsolatedStructureEquipmentNative.so" in names
+        assert set(names) <= {"binaries/linux64/IsolatedStructureEquipmentNative.so",
+                              "binaries/win64/IsolatedStructureEquipmentNative.dll"}
         z.extract(names[0], tmp_path)
         assert not [n for n in z.namelist() if n.startswith("resources/")]
     dyn = subprocess.run(["readelf", "-d", str(tmp_path / names[0])], capture_output=True,

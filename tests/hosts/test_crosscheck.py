@@ -196,19 +196,13 @@ def test_export_replaces_a_previous_export_and_checks_its_arguments(fmu_path, tm
         crosscheck.export(a_file, fmu=fmu_path)
 
 
-def test_the_native_fmu_is_refused_by_the_export_for_its_model_identifier(native_fmu_path,
-                                                                         tmp_path, capsys):
-    """isofmu/crosscheck.py names the cross-check folder and files after the pythonfmu FMU's
-    model identifier (crosscheck.MODEL_NAME) and requires its binary, so ``isofmu
-    export-crosscheck --fmu <native>`` exits with 2 in one line naming the identifier and
-    writes nothing. Once the export takes the names from the FMU's own modelIdentifier, this
-    becomes the same layout test as the pythonfmu FMU's (under
-    IsolatedStructureEquipmentNative/), and the reference must agree likewise."""
-    from isofmu import cli
-    assert cli.main(["export-crosscheck", str(tmp_path / "xc"), "--fmu",
-                     str(native_fmu_path)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1
-    assert "modelIdentifier is 'IsolatedStructureEquipmentNative', expected " \
-           "'IsolatedStructureEquipment'" in err
-    assert not (tmp_path / "xc").exists() or not any((tmp_path / "xc").rglob("*.csv"))
+def test_the_native_fmu_exports_under_its_own_model_identifier(native_fmu_path, tmp_path):
+    """The export names the folder and files after the FMU's own modelIdentifier and takes any
+    build with the structure's interface: the native FMU's export passes fmpy's validator and
+    its fmpy run the reference, as the pythonfmu FMU's does."""
+    from isofmu.fmus import NATIVE
+    result = crosscheck.export(tmp_path / "xc", fmu=native_fmu_path)
+    assert result.model_dir.name == NATIVE.model_name
+    assert sorted(result.files) == sorted(f.replace(MODEL_NAME, NATIVE.model_name)
+                                          for f in FILES)
+    assert crosscheck.verify(result.model_dir) == []
