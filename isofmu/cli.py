@@ -120,12 +120,78 @@ def _load_or_error(path):
         return None, _error(err)
 
 
+def _parameters(args):
+    """(parameter set, None) of ``isofmu design``/``modal``: Table 22.2, then a scenario's
+    [model] and one of its cases (--case, else the first), then --param NAME=VALUE; or (None,
+    exit code) after a one-line error."""
+    from .checker import Checker
+    from .scenario import ScenarioError, model_layer, resolve_parameters
+    layers = []
+    where_file = Path(args.scenario) if args.scenario else Path("command line")
+    if args.scenario:
+        scenario, code = _load_or_error(where_file)
+        if scenario is None:
+            return None, code
+        names = [c.name for c in scenario.cases]
+        if args.case is not None and args.case not in names:
+            return None, _error(f"--case {args.case!r}: {where_file} has the cases {names}")
+        case = scenario.cases[names.index(args.case) if args.case is not None else 0]
+        layers.append((f'[[case]] "{case.name}"', case.overrides))
+    elif args.case is not None:
+        return None, _error(f"--case {args.case!r}: give the scenario file it belongs to")
+    chk = Checker(where_file)
+    given = {}
+    for item in args.param or []:
+        if "=" not in item:
+            return None, _error(f"--param {item!r}: expected NAME=VALUE")
+        name, value = item.split("=", 1)
+        given[name.strip()] = _parse_value(value.strip())
+    if getattr(args, "fixed_base", False):
+        given["fixed_base"] = True
+    try:
+        layers.append(("--param", model_layer(chk, given, "--param")))
+        return resolve_parameters(chk, layers)[0], None
+    except ScenarioError as err:
+        return None, _error(err)
+
+
 def _modal(args):
+    """Frequencies, periods, mode shapes, participation factors and effective modal masses
+    (eq. 22.12); the isolation quantities (eq. 22.13, 22.26) for an isolated building only."""
+    import math
+    import numpy as np
     from . import model
-    p = model.parameters({"fixed_base": args.fixed_base})
-    print(f"{'quantity':32s} {'value':>12s}  unit")
-    for name, value, unit in model.modal_table(p):
-        print(f"{name:32s} {value:12.4f}  {unit}")
+    p, code = _parameters(args)
+    if p is None:
+        return code
+    try:
+        w, shapes, gamma, mass = model.modes(p)
+    except (np.linalg.LinAlgError, ValueError, FloatingPointError) as err:
+        return _error(f"the modes cannot be computed for these parameters ({err})")
+    fixed = bool(p["fixed_base"])
+    dofs = ["equipment", "structure"] + ([] if fixed else ["base"])
+    print(f"{'fixed base (eq. 22.14)' if fixed else 'base-isolated (eq. 22.11)'}: "
+          f"{len(w)} modes")
+    print(f"{'mode':>4s} {'omega [rad/s]':>14s} {'f [Hz]':>8s} {'T [s]':>8s}  "
+          f"{'shape (' + ', '.join(dofs) + ')':34s} {'participation':>13s} "
+          f"{'effective mass [kg]':>20s}")
+    total = sum(mass)
+    for n in range(len(w)):
+        shape = ", ".join(f"{x:6.3f}" for x in shapes[n])
+        period = 2 * math.pi / w[n] if w[n] > 0 else math.inf
+        print(f"{n + 1:4d} {w[n]:14.4f} {w[n] / (2 * math.pi):8.4f} {period:8.4f}  "
+              f"({shape}){'':{34 - 2 - len(shape)}s} {gamma[n]:13.4g} "
+              f"{mass[n]:13.6g} ({mass[n] / total:6.2%})")
+    moving = sum(p[f"{d}.mass"] for d in dofs)
+    print(f"sum of effective masses {total:.6g} kg = the moving masses ({' + '.join(dofs)}): "
+          f"{moving:.6g} kg")
+    c = model.calculated(p)
+    print(f"w_e = {c['equipment.frequency']:.4f}, w_s = {c['structure.frequency']:.4f} rad/s, "
+          f"w_e/w_s = {c['equipment_frequency_ratio']:.4f}")
+    if not fixed:
+        print(f"w_b = {c['bearing.frequency']:.4f} rad/s; isolation frequency estimate "
+              f"(eq. 22.13) {c['isolation_frequency_estimate']:.4f} rad/s; critical ratio "
+              f"(eq. 22.26) {c['critical_frequency_ratio']:.4f}")
     return 0
 
 
@@ -188,6 +254,15 @@ def _run_sweep(scenario, out_arg, fmu_arg, workers=None, scheduler=None, resume=
     return 0
 
 
+def _parameter_arguments(p):
+    """The options naming a parameter set (``isofmu design``, ``isofmu modal``)."""
+    p.add_argument("scenario", nargs="?", help="scenario file (its [model] and a case)")
+    p.add_argument("--case", help="the scenario's case (default: its first)")
+    p.add_argument("--param", action="append", metavar="NAME=VALUE",
+                   help="parameter by FMU name or derived key, e.g. "
+                        "equipment.frequency_ratio=0.15 (repeatable)")
+
+
 def _parse_value(text):
     import tomllib
     try:
@@ -197,30 +272,12 @@ def _parse_value(text):
 
 
 def _design(args):
-    from .checker import Checker
-    from .design import DesignError, assess
-    from .scenario import ScenarioError, model_layer, resolve_parameters
-
-    layers = []
-    where_file = Path(args.scenario) if args.scenario else Path("command line")
-    if args.scenario:
-        scenario, code = _load_or_error(where_file)
-        if scenario is None:
-            return code
-        layers.append((f'[[case]] "{scenario.cases[0].name}"', scenario.cases[0].overrides))
-    chk = Checker(where_file)
-    given = {}
-    for item in args.param or []:
-        if "=" not in item:
-            return _error(f"--param {item!r}: expected NAME=VALUE")
-        name, value = item.split("=", 1)
-        given[name.strip()] = _parse_value(value.strip())
+    from .design import DesignError, RIGID_RATIO, assess
+    p, code = _parameters(args)
+    if p is None:
+        return code
     try:
-        layers.append(("--param", model_layer(chk, given, "--param")))
-        p, _ = resolve_parameters(chk, layers)
         a = assess(p)
-    except ScenarioError as err:
-        return _error(err)
     except DesignError as err:
         return _error(f"--param {err}")
     print("natural frequencies (eq. 22.12): " +
@@ -235,16 +292,25 @@ def _design(args):
     print(f"isolation frequency estimate (eq. 22.13): {a.isolation_frequency:.4f} rad/s")
     print(f"critical ratio (eq. 22.26) = {a.critical:.4f}; tuning ratio w_1/w_s = {a.tuning:.4f} "
           f"(w_1 by eq. 22.13: the equipment resonates with the isolated building)")
-    if a.satisfied:
-        print(f"SATISFIED: w_e/w_s = {a.ratio:.4f} <= {a.critical:.4f}, margin {a.margin:.1%} "
-              f"(the equipment mounting may stiffen up to k_e = {a.k_e_max:.4g} N/m)")
+    if a.verdict == "isolated":
+        print(f"ISOLATED: w_e/w_s = {a.ratio:.4f} <= {a.critical:.4f} (eq. 22.26), margin "
+              f"{a.margin:.1%}: the equipment is isolated with the building (the mounting may "
+              f"stiffen up to k_e = {a.k_e_max:.4g} N/m)")
+    elif a.verdict == "tuned":
+        print(f"TUNED: w_e/w_s = {a.ratio:.4f} is within 15 % of the tuning ratio "
+              f"{a.tuning:.4f}: the equipment resonates with the isolated building (Fig. "
+              f"22.14's peak); soften the mounting to k_e <= {a.k_e_max:.4g} N/m (eq. 22.26; now "
+              f"{a.k_e:.4g} N/m) or stiffen it to w_e/w_s >= {RIGID_RATIO:g}")
+    elif a.verdict == "rigid":
+        print(f"RIGID: w_e/w_s = {a.ratio:.4f} >= {RIGID_RATIO:g}: the equipment follows the "
+              f"structure (its acceleration at most {a.amplification - 1:.1%} above the "
+              f"structure's at w_s, 1/(1 - (w_s/w_e)^2), as Fig. 22.14 shows); isolating it "
+              f"by eq. 22.26 would need k_e <= {a.k_e_max:.4g} N/m (now {a.k_e:.4g} N/m)")
     else:
-        print(f"NOT SATISFIED: w_e/w_s = {a.ratio:.4f} > {a.critical:.4f} "
-              f"({a.ratio / a.critical:.3g} times the critical ratio); to isolate the "
-              f"equipment, k_e <= {a.k_e_max:.4g} N/m (now {a.k_e:.4g} N/m)")
-    if a.near_tuning:
-        print(f"WARNING: w_e/w_s is within 15 % of the tuning ratio {a.tuning:.4f}: the "
-              "equipment resonates with the isolated building (Fig. 22.14's peak)")
+        print(f"AMPLIFIED: w_e/w_s = {a.ratio:.4f} is above the critical ratio {a.critical:.4f} "
+              f"(eq. 22.26) and below the rigid range ({RIGID_RATIO:g}): the mounting "
+              f"amplifies the structure's motion; k_e <= {a.k_e_max:.4g} N/m isolates it (now "
+              f"{a.k_e:.4g} N/m)")
     return 0
 
 
@@ -393,13 +459,13 @@ def main(argv=None):
     p.set_defaults(func=_sweep)
     p = sub.add_parser("design", help="check the equipment against the design guideline "
                                       "(eq. 22.26)")
-    p.add_argument("scenario", nargs="?", help="scenario file (its [model] and first case)")
-    p.add_argument("--param", action="append", metavar="NAME=VALUE",
-                   help="parameter by FMU name or derived key, e.g. "
-                        "equipment.frequency_ratio=0.15 (repeatable)")
+    _parameter_arguments(p)
     p.set_defaults(func=_design)
-    p = sub.add_parser("modal", help="natural frequencies and design quantities (Table 22.2)")
-    p.add_argument("--fixed-base", action="store_true")
+    p = sub.add_parser("modal", help="frequencies, periods, mode shapes, participation factors "
+                                     "and effective masses (Table 22.2 unless changed)")
+    _parameter_arguments(p)
+    p.add_argument("--fixed-base", action="store_true", help="the same as --param "
+                                                             "fixed_base=true")
     p.set_defaults(func=_modal)
     p = sub.add_parser("system", help="write the SSP system isolated_building.ssp (El Centro "
                        "source -> the FMU); --run runs it with libcosim or fmpy")

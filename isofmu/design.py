@@ -9,8 +9,12 @@ from dataclasses import dataclass
 
 from . import model
 
-#: within this relative distance of the tuning ratio, the equipment is warned about
+#: within this relative distance of the tuning ratio, the equipment is tuned (danger)
 TUNING_WARNING = 0.15
+#: from this w_e/w_s on the mounting is rigid: a base-excited oscillator transmits at most
+#: 1/(1 - (w_s/w_e)^2) = 1.125 times its base's motion at the structure's frequency, and Fig.
+#: 22.14's equipment curve has joined the structure's
+RIGID_RATIO = 3.0
 
 
 class DesignError(ValueError):
@@ -35,6 +39,8 @@ class Assessment:
     satisfied: bool = None
     margin: float = None                # critical / ratio - 1
     near_tuning: bool = None
+    verdict: str = None                 # "isolated", "tuned", "rigid" or "amplified"
+    amplification: float = None         # 1/(1 - (w_s/w_e)^2): the rigid mounting's at w_s
 
 
 def assess(p):
@@ -71,4 +77,13 @@ def assess(p):
     a.satisfied = a.ratio <= a.critical
     a.margin = a.critical / a.ratio - 1
     a.near_tuning = abs(a.ratio / a.tuning - 1) < TUNING_WARNING
+    if a.satisfied:
+        a.verdict = "isolated"
+    elif a.near_tuning:
+        a.verdict = "tuned"
+    elif a.ratio >= RIGID_RATIO:
+        a.verdict = "rigid"
+        a.amplification = 1.0 / (1.0 - a.ratio ** -2)
+    else:
+        a.verdict = "amplified"
     return a

@@ -44,10 +44,22 @@ def natural_frequencies(p):
     return np.sqrt(np.clip(lam, 0.0, None))
 
 
-def modal_table(p):
-    """Rows (name, value, unit) of the modal and design quantities the FMU also reports."""
-    values = kernel.calculated_parameters(p)
-    return [(v.name, value, v.unit) for v, value in zip(interface.CALCULATED, values)]
+def modes(p):
+    """The undamped modes of eq. 22.11 (22.14 for a fixed base), lowest first: angular
+    frequencies (rad/s), shapes (rows, scaled to a largest entry of +1), participation factors
+    G = phi' M r / phi' M phi and effective modal masses (phi' M r)^2 / phi' M phi, whose sum is
+    r' M r, the total mass of the moving masses."""
+    m, k, _ = matrices(p)
+    s = 1.0 / np.sqrt(np.diag(m))
+    lam, v = np.linalg.eigh(k * s[:, None] * s[None, :])
+    shapes = (v * s[:, None]).T  # phi = M^-1/2 v, one mode a row
+    for row in shapes:
+        row /= row[np.argmax(np.abs(row))]
+    r = np.ones(len(m))
+    modal_mass = np.einsum("ij,jk,ik->i", shapes, m, shapes)
+    load = shapes @ m @ r
+    return (np.sqrt(np.clip(lam, 0.0, None)), shapes, load / modal_mass,
+            load ** 2 / modal_mass)
 
 
 def calculated(p):
