@@ -10,6 +10,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, settings
 
 from isofmu.fmu.structure_interface import OUTPUT_NAMES
@@ -190,3 +191,15 @@ def physical_parameters(factor=100.0, damped=True):
         return p
 
     return draw_parameters()
+
+
+# -- the FMU of a module whose every test runs on both FMUs (import as fmu_path, unzipped) -----
+
+@pytest.fixture(scope="module")
+def fmu_path_of_any(any_fmu):
+    return any_fmu.path
+
+
+@pytest.fixture(scope="module")
+def unzipped_of_any(any_fmu):
+    return any_fmu.unzipped

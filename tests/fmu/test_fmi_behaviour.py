@@ -18,14 +18,7 @@ from scipy.linalg import expm
 
 
 # every test of this module runs on both FMUs, with the same tolerances (conftest.any_fmu)
-@pytest.fixture(scope="module")
-def fmu_path(any_fmu):
-    return any_fmu.path
-
-
-@pytest.fixture(scope="module")
-def unzipped(any_fmu):
-    return any_fmu.unzipped
+from helpers import fmu_path_of_any as fmu_path, unzipped_of_any as unzipped  # noqa: E402,F401
 
 RNG = np.random.default_rng(7)
 ACCEL = RNG.normal(size=400) * 2.0

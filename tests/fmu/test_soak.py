@@ -23,14 +23,7 @@ from isofmu.runner import FmuRunner
 
 
 # every test of this module runs on both FMUs, with the same tolerances (conftest.any_fmu)
-@pytest.fixture(scope="module")
-def fmu_path(any_fmu):
-    return any_fmu.path
-
-
-@pytest.fixture(scope="module")
-def unzipped(any_fmu):
-    return any_fmu.unzipped
+from helpers import fmu_path_of_any as fmu_path, unzipped_of_any as unzipped  # noqa: E402,F401
 
 PAGE = os.sysconf("SC_PAGE_SIZE")
 
