@@ -139,6 +139,8 @@ DEFAULTS = {v.name: v.start for v in PARAMETERS}
 PHYSICAL = tuple(v.name for v in PARAMETERS if v.unit in ("kg", "N/m", "N.s/m"))
 MASSES = tuple(v.name for v in PARAMETERS if v.unit == "kg")
 OUTPUT_NAMES = tuple(v.name for v in OUTPUTS)
+#: the inputs in value-reference order: the ground acceleration, then its slope over the step
+INPUT_NAMES = tuple(v.name for v in VARIABLES if v.causality == "input")
 UNITS = {v.name: v.unit for v in VARIABLES if v.unit}
 #: output -> the output holding its running maximum of |value| ("base.peak_displacement")
 RUNNING_PEAKS = {n.replace(".peak_", "."): n for n in OUTPUT_NAMES if ".peak_" in n}

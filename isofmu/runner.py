@@ -15,7 +15,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2ValueReference)
 from fmpy.fmi1 import calloc, free
 
-from .fmu.structure_interface import RUNNING_PEAKS
+from .fmu.structure_interface import INPUT_NAMES, RUNNING_PEAKS
 from .process import _PENDING, DeferredSigint, guard_exit, raise_if_interrupted
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
@@ -161,7 +161,7 @@ class FmuRunner:
         inputs = np.asarray(accel, dtype=float)
         inputs = inputs.reshape(len(inputs), -1)  # one row of input values per step
         n, k = inputs.shape
-        names = ("ground_acceleration", "ground_acceleration_slope")[:k]
+        names = INPUT_NAMES[:k]
         self.initialize(params, start_time, start_time + n * step)
         in_vr = (fmi2ValueReference * k)(*[self.vr(name) for name in names])
         value = (fmi2Real * k)()

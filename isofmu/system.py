@@ -55,7 +55,7 @@ SOURCE_FMU, STRUCTURE_FMU = (f"{d.model_name}.fmu" for d in (fmus.SOURCE, fmus.S
 HANDBOOK_PGA = 3.4155  # m/s2 (341.55 gal, sec. 22.3.4)
 #: the source's outputs wired to the structure's inputs of the same name: the record's value
 #: and its slope over the coming step (a first-order hold, as ``isofmu run`` gives it)
-CONNECTED = ("ground_acceleration", "ground_acceleration_slope")
+CONNECTED = interface.INPUT_NAMES
 #: the name of both components' parameter sets: a host that applies one set by name (the Ecos
 #: engine's --parameterSet) applies the source's scale and the building's Table 22.2 together
 PARAMETER_SET = "handbook_el_centro"
