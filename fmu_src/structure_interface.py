@@ -18,7 +18,6 @@ DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": 53.76, "stepSize": 0.02}
 
 EXACT, NEWMARK = 1, 2
 INTEGRATORS = {EXACT: "exact", NEWMARK: "newmark"}
-FMI_INTEGER_MAX = 2**31 - 1
 
 _MASS = ("kg", "Mass")
 _STIFFNESS = ("N/m", "TranslationalSpringConstant")

@@ -91,15 +91,3 @@ def output_response(p, omega):
     for name, row, d in zip(names[6:11], rows, direct):
         out[name] = np.dot(row, z) + d
     return out
-
-
-ACCELERATIONS = ("equipment.acceleration", "structure.acceleration", "base.acceleration")
-
-
-def acceleration_transmissibility(p, omega):
-    """Complex a/a_g of the absolute accelerations (e, s[, b]) in damped steady state (from
-    ``output_response``). Returns an array of shape (len(omega), n_dof)."""
-    n = len(matrices(p)[0])
-    omega = np.atleast_1d(np.asarray(omega, dtype=float))
-    return np.array([[output_response(p, w)[a] for a in ACCELERATIONS[:n]] for w in omega],
-                    dtype=complex).reshape(len(omega), n)

@@ -19,7 +19,6 @@ DATA = CHECKOUT if CHECKOUT is not None else PACKAGE / "data"
 SCENARIOS = DATA / "scenarios"
 RECORDS = DATA / "records"
 ELCENTRO = RECORDS / "elcentro_1940_ns.csv"
-BUILD_SCRIPT = CHECKOUT / "build_fmu.py" if CHECKOUT is not None else None
 
 
 def dist():

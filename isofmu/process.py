@@ -19,7 +19,7 @@ skipped; only the C++ teardown of libraries loaded so far (which holds nothing t
 runs it) leaves through pythonfmu's wrapper, which cannot take an exception on every path:
 a crash, a swallowed interrupt or an FMU blamed for it. ``DeferredSigint`` replaces the SIGINT
 handler, while FMI calls may run, by one that only notes the signal; the host checks
-``pending()`` between calls and raises KeyboardInterrupt from its own code.
+``raise_if_interrupted()`` between calls, which raises KeyboardInterrupt from its own code.
 
 **Workers.** ``init_worker()`` is for the processes of a process pool: they ignore SIGINT
 (the parent, which gets Ctrl-C with them from the terminal, shuts the pool down) and end when
@@ -95,11 +95,6 @@ _SAVED = []
 
 def _note(signum, frame):
     _PENDING.append(signum)
-
-
-def pending():
-    """Whether a SIGINT arrived while deferred (and was not raised yet)."""
-    return bool(_PENDING)
 
 
 def raise_if_interrupted():

@@ -54,13 +54,15 @@ static int fail_real(char *msg, size_t size, int vr, double x, const char *requi
 
 /* -- parameters (the Python kernel's validate) ---------------------------------------------- */
 
-static const int PHYSICAL[] = {
-    VR_EQUIPMENT_MASS, VR_EQUIPMENT_STIFFNESS, VR_EQUIPMENT_DAMPING, VR_STRUCTURE_MASS,
-    VR_STRUCTURE_STIFFNESS, VR_STRUCTURE_DAMPING, VR_BASE_MASS, VR_BEARING_STIFFNESS,
-    VR_BEARING_DAMPING};
+/* the physical parameters (masses positive, the rest non-negative) and the masses, from the
+ * interface table (interface.h's groups) */
+static const int PHYSICAL[] = PHYSICAL_VRS;
+static const int MASSES[] = MASS_VRS;
 
 static int is_mass(int vr) {
-    return vr == VR_EQUIPMENT_MASS || vr == VR_STRUCTURE_MASS || vr == VR_BASE_MASS;
+    size_t k;
+    for (k = 0; k < sizeof MASSES / sizeof MASSES[0]; k++) if (MASSES[k] == vr) return 1;
+    return 0;
 }
 
 /* substeps' max, declared in the interface table (MAX_VR_SUBSTEPS of interface.h): a step

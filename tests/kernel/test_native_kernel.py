@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from helpers import GROUPS
-from isofmu.c_header import header
+from isofmu.build import native_sources
 from isofmu.fmu import kernel
 from isofmu.fmu import structure_interface as interface
-from isofmu.fmus import STRUCTURE
+from isofmu.fmus import NATIVE
 from isofmu.paths import FMU_SRC
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
@@ -29,7 +29,8 @@ FIRST_CALC = VR[interface.CALCULATED[0].name]
 @pytest.fixture(scope="module")
 def native(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("native")
-    (tmp / "interface.h").write_text(header(STRUCTURE.variables, "ISOFMU_INTERFACE_H"))
+    for name, text in native_sources(NATIVE, "test").items():  # interface.h, as the build
+        (tmp / name).write_text(text)
     lib = tmp / "model.so"
     subprocess.run(["gcc", "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic",
                     "-fPIC", "-shared", f"-I{tmp}", f"-I{FMU_SRC / 'native'}", "-o", str(lib),
