@@ -1,0 +1,106 @@
+"""Elastic response spectra of an acceleration history: the ground's, and the floor (in-structure)
+spectra of the base mat, the superstructure and the equipment.
+
+The oscillator u'' + 2 zeta w u' + w^2 u = -a(t) is integrated by its exact discrete map for
+an input linear between samples (the same first-order hold as the FMU, model.md "Input between
+samples"; Nigam and Jennings 1969 give the same coefficients in closed form): over a step h,
+[u; v]_{n+1} = E_zz [u; v]_n + E_za a_n + E_zr (a_{n+1} - a_n)/h with E the exponential of the
+state matrix augmented by the input and its slope. That map is a second-order recursive filter
+of the samples, so every period runs through ``scipy.signal.lfilter`` (compiled), one call per
+period and damping for all series at once. No discretisation error: the spectrum of the
+interpolated record, read at the samples (a peak between samples is not looked for, as in
+every spectrum code that works on the record's samples).
+
+PSa = w^2 Sd and PSv = w Sd (pseudo-acceleration, pseudo-velocity), Sd = max |u|.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+from scipy.signal import lfilter
+
+#: 200 periods log-spaced from 0.01 s to 10 s (the issue's and most codes' range)
+DEFAULT_PERIODS = (0.01, 10.0, 200)
+DEFAULT_DAMPING = (0.05,)
+#: ASCE 4 peak broadening of floor spectra: +-15 % of the period
+BROADENING = 0.15
+
+
+@dataclass
+class Spectra:
+    """Spectra of one or more series: ``sd[..., d, p]`` for damping ``dampings[d]`` and period
+    ``periods[p]``; the leading axes are those of the series given (none for one series)."""
+    periods: np.ndarray
+    dampings: np.ndarray
+    sd: np.ndarray
+
+    @property
+    def omega(self):
+        return 2.0 * np.pi / self.periods
+
+    @property
+    def psv(self):
+        return self.sd * self.omega
+
+    @property
+    def psa(self):
+        return self.sd * self.omega ** 2
+
+
+def default_periods(lo=DEFAULT_PERIODS[0], hi=DEFAULT_PERIODS[1], count=DEFAULT_PERIODS[2]):
+    return np.geomspace(lo, hi, count)
+
+
+def sdof_filters(periods, damping, h):
+    """(num, den, zi), one row per period, of the filters a_n -> u_n for step h.
+
+    With z_{n+1} = P z_n + q0 a_n + q1 a_{n+1} (q0 = E_za - E_zr/h, q1 = E_zr/h) the
+    displacement obeys den(z) u = num(z) a, den = det(zI - P) and
+    num = e1' adj(zI - P) (q0 + q1 z), both of degree 2. ``zi`` is the filter state (scipy's
+    transposed direct form), per unit a_0, for filtering a_1, a_2, ... after a start at rest at
+    the first sample (u_0 = 0): the past is a_0 = 1, a_{-1} = 0, u_0 = 0 and the virtual
+    u_{-1} of z_{-1} = -P^-1 q1, from which the recursion lands on z_0 = 0."""
+    w = 2.0 * np.pi / np.asarray(periods, dtype=float)
+    a = np.zeros((len(w), 4, 4))
+    a[:, 0, 1] = 1.0
+    a[:, 1, 0], a[:, 1, 1], a[:, 1, 2] = -w * w, -2.0 * damping * w, -1.0
+    a[:, 2, 3] = 1.0
+    e = expm(a * h)  # all periods in one call
+    p00, p01, p10, p11 = e[:, 0, 0], e[:, 0, 1], e[:, 1, 0], e[:, 1, 1]
+    q1 = e[:, :2, 3] / h
+    q0 = e[:, :2, 2] - q1
+    # e1' adj(zI - P) = [z - p11, p01], times (q0 + q1 z); highest power of z first
+    num = np.stack([q1[:, 0],
+                    q0[:, 0] - p11 * q1[:, 0] + p01 * q1[:, 1],
+                    -p11 * q0[:, 0] + p01 * q0[:, 1]], axis=1)
+    det = p00 * p11 - p01 * p10
+    den = np.stack([np.ones_like(w), -(p00 + p11), det], axis=1)
+    u_before = -(p11 * q1[:, 0] - p01 * q1[:, 1]) / det  # first entry of -P^-1 q1
+    zi = np.stack([num[:, 1] - den[:, 2] * u_before, num[:, 2]], axis=1)
+    return num, den, zi
+
+
+def response_spectra(accel, h, periods=None, dampings=DEFAULT_DAMPING):
+    """Displacement spectra of ``accel`` (m/s2, samples h apart along the last axis; any
+    leading axes are more series of the same length), each oscillator at rest at the first
+    sample."""
+    accel = np.asarray(accel, dtype=float)
+    periods = default_periods() if periods is None else np.asarray(periods, dtype=float)
+    dampings = np.atleast_1d(np.asarray(dampings, dtype=float))
+    first, rest = accel[..., :1], accel[..., 1:]
+    sd = np.empty(accel.shape[:-1] + (len(dampings), len(periods)))
+    for d, zeta in enumerate(dampings):
+        for i, (num, den, zi) in enumerate(zip(*sdof_filters(periods, zeta, h))):
+            u, _ = lfilter(num, den, rest, axis=-1, zi=first * zi)
+            sd[..., d, i] = np.max(np.abs(u), axis=-1, initial=0.0)
+    return Spectra(periods, dampings, sd)
+
+
+def demand_at(spectra, period, broadening=BROADENING):
+    """PSa at ``period`` from the spectrum broadened by +-``broadening`` (ASCE 4 practice for
+    floor spectra: the uncertainty of the structure's frequencies): the largest ordinate of
+    ``spectra`` between (1 - b) T and (1 + b) T, per damping (and any leading axes)."""
+    keep = (spectra.periods >= (1 - broadening) * period) & \
+           (spectra.periods <= (1 + broadening) * period)
+    return spectra.psa[..., keep].max(axis=-1)
