@@ -247,7 +247,7 @@ def _run_sweep(scenario, out_arg, fmu_arg, workers=None, scheduler=None, resume=
     if summary is None:
         return code
     print(format_summary(summary))
-    print(f"results in {out}/: sweep.csv, summary.json, sweep.png")
+    print(f"results in {out}/: {', '.join(summary['files'])}")
     if check and not all(e["passed"] for e in summary["expectations"]):
         print("isofmu: an expectation failed", file=sys.stderr)
         return 1

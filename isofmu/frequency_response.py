@@ -1,7 +1,7 @@
 """The frequency-response study of ``isofmu run`` (a ``[frequency_response]`` scenario): one
 harmonic run per frequency and case, the steady-state amplitude fitted over the measuring window
 and set beside the damped FRF and the undamped closed form (eq. 22.20/22.21); one CSV of all
-transmissibilities, their errors in summary.json, one plot per output.
+transmissibilities, their errors in summary.json, one figure per output.
 
 It imports nothing from ``isofmu.scenario``, which validates the step counts of a
 ``[frequency_response]`` with ``harmonic_steps``.
@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from . import expect, model, output
+from . import expect, figures, model, output
 from .closed_form import undamped_transmissibility
 from .fmu import sampler
 from .motion import step_inputs
@@ -98,40 +98,26 @@ def write(scenario, out_dir, result, summary):
     return [output.write_csv(out_dir / "frequency_response.csv", columns, names)]
 
 
-def plot(scenario, out_dir, result):
-    """Per output: the FMU's points over the damped FRF (and the closed form where it
-    exists), log-log, natural frequencies dotted (matplotlib, headless)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+def plot(scenario, out_dir, result, summary=None):
+    """Per output: the FMU's points over the damped FRF (and the undamped closed form, eq.
+    22.20, where it exists), log-log, natural frequencies dotted (isofmu.figures)."""
     files = []
     naturals = [w for w in model.natural_frequencies(scenario.cases[0].params) if w > 0]
     w = scenario.frequency_response.frequencies
     fine = np.geomspace(w[0], w[-1], 1500)
     for o in scenario.outputs:
-        fig, ax = plt.subplots(figsize=(8, 4.5))
-        lo, hi = np.inf, 0.0
-        for case in scenario.cases:
+        curves, points = [], []
+        for i, case in enumerate(scenario.cases):
             r = result[case.name][o]
-            damped = [abs(model.output_response(case.params, x)[o]) for x in fine]
-            line, = ax.loglog(fine, damped, "-", label=f"{case.name}: damped FRF")
-            ax.loglog(w, r["fmu"], "o", ms=4, color=line.get_color(),
-                      label=f"{case.name}: FMU steady state")
+            curves.append((fine, [abs(model.output_response(case.params, x)[o]) for x in fine],
+                           f"{case.name}: damped FRF", 0, i))
+            points.append((w, r["fmu"], f"{case.name}: FMU steady state", i))
             if np.all(np.isfinite(r["closed_form"])):
-                closed = [undamped_transmissibility(case.params, x)[o] for x in fine]
-                ax.loglog(fine, closed, "--", lw=0.8, color=line.get_color(), alpha=0.6,
-                          label=f"{case.name}: undamped closed form (eq. 22.20)")
-            lo, hi = min(lo, np.min(damped)), max(hi, np.max(damped))
-        ax.set_ylim(lo / 3, hi * 3)
-        for wn in naturals:
-            ax.axvline(wn, color="grey", lw=0.6, ls=":")
-        ax.set_xlabel("excitation frequency ω [rad/s] (dotted: natural frequencies)")
-        ax.set_ylabel(f"|{o}| / |a_g|  [1]")
-        ax.set_title(f"{scenario.name}: steady-state transmissibility of {o}", fontsize=10)
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
-        files.append(output.save_figure(fig, out_dir / f"{output.file_name(o)}.png"))
+                curves.append((fine, [undamped_transmissibility(case.params, x)[o]
+                                      for x in fine],
+                               f"{case.name}: undamped closed form (eq. 22.20)", 1, i))
+        files += figures.transmissibility(out_dir, o, model.OUTPUT_UNITS[o], curves, points,
+                                          naturals, scenario.description or scenario.name)
     return files
 
 

@@ -3,7 +3,7 @@ place (``os.replace``), so an interrupted or failed run never leaves a half-writ
 of results is staged in a folder and published only when all of it exists (``Staging``).
 
 This is the one home of file writing for the host tools (scenario runs, sweeps, the SSP writer,
-the cross-check export, records).
+the cross-check export, records; figures through ``isofmu.figures.save``).
 """
 
 import errno
@@ -43,16 +43,6 @@ def write_csv(path, columns, names, encoding="utf-8", newline=None):
     lines = [",".join(names)]
     lines += [",".join(repr(float(v)) for v in row) for row in zip(*columns)]
     return write_text(path, "\n".join(lines) + "\n", encoding, newline)
-
-
-def save_figure(fig, path):
-    """Save a matplotlib figure as PNG (atomically) and close it."""
-    import matplotlib.pyplot as plt
-    try:
-        fig.tight_layout()
-        return atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
-    finally:
-        plt.close(fig)
 
 
 def file_name(text):
@@ -107,6 +97,15 @@ def _marker(folder):
 def _write_marker(folder, files, staging=False):
     write_text(Path(folder) / MARKER, json.dumps(
         {"written_by": "isofmu", "staging": staging, "files": sorted(files)}, indent=1) + "\n")
+
+
+def adopt(folder, name):
+    """List ``name``, just written into one of this tool's result folders, in its marker (so
+    the next run replaces it like the folder's other files); a folder without a marker is left
+    as it is."""
+    marker = _marker(folder)
+    if marker is not None and not marker["staging"] and name not in marker["files"]:
+        _write_marker(folder, marker["files"] + [name])
 
 
 def _pid_alive(pid):

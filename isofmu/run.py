@@ -1,4 +1,5 @@
-"""``isofmu run``: execute a scenario through the FMU and write CSV, summary.json and plots.
+"""``isofmu run``: execute a scenario through the FMU and write CSV, summary.json, figures and
+report.html.
 
 The scenario picks its study: a ``[frequency_response]`` (``isofmu.frequency_response``) or a
 time history under its ``[ground_motion]`` (``isofmu.time_history``). Each study runs, checks
@@ -10,7 +11,7 @@ share: the FMU instance and progress bar, the summary's common part, the staging
 from pathlib import Path
 
 from .fmu.structure_interface import INTEGRATORS
-from . import expect, frequency_response, time_history
+from . import expect, frequency_response, report, time_history
 from .fmufile import fmu_info
 from .model import OUTPUT_UNITS
 from .output import Staging, strict_json, write_text
@@ -43,9 +44,10 @@ def run(scenario, fmu, out_dir, quiet=False):
         summary = _summary(scenario, info)
         files = study.write(scenario, staging.path, result, summary)
         summary["expectations"] = expectations
-        files += study.plot(scenario, staging.path, result)
-        summary["files"] = sorted(str(Path(f).name) for f in files) + ["summary.json"]
+        files += study.plot(scenario, staging.path, result, summary)
+        summary["files"] = sorted(str(Path(f).name) for f in files) + [report.REPORT, "summary.json"]
         write_text(staging.path / "summary.json", strict_json(summary))
+        report.write(staging.path, summary)
         staging.publish()
     return summary
 
@@ -55,6 +57,7 @@ def _summary(scenario, info):
     return {"scenario": scenario.name, "description": scenario.description,
             "file": str(scenario.path), "fmu": info, "outputs": scenario.outputs,
             "units": {o: OUTPUT_UNITS[o] for o in scenario.outputs},
+            "report": {"units": scenario.report_units.as_dict()},
             "cases": {case.name: {"parameters": case.params, "overrides": case.overrides,
                                   "integrator": INTEGRATORS[case.params["integrator"]],
                                   "substeps": case.params["substeps"]}

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import motion, paths
+from . import motion, paths, units
 from .fmu import kernel
 from .fmu import structure_interface as interface
 from .fmu.variables import BOOLEAN, INTEGER
@@ -98,6 +98,7 @@ class Scenario:
     sweep: dict = None        # the raw [sweep] table; isofmu.sweep validates it
     input_hold: str = "linear"  # motion.HOLDS: the input's shape over a communication step
     warnings: list = field(default_factory=list)  # one line each, said on stderr by load
+    report_units: units.Units = units.DEFAULT  # [report] units: what people read (isofmu.units)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -415,7 +416,7 @@ def _scaled(chk, table, where, rec):
 # ----------------------------------------------------------------------------------------------
 
 TOP_KEYS = {"scenario", "model", "ground_motion", "simulation", "case", "expect",
-            "frequency_response", "sweep"}
+            "frequency_response", "sweep", "report"}
 SIMULATION_KEYS = {"stop_time", "step", "integrator", "substeps", "outputs", "input_hold",
                    "resample"}
 EXPECT_KEYS = {"case", "output", "stat", "min", "max", "after", "why"}
@@ -464,6 +465,7 @@ def _load(path, data):
     if "sweep" in data:
         scenario.sweep = chk.table(data, "top level", "sweep")
     scenario.expectations = _expectations(chk, data, scenario)
+    scenario.report_units = units.parse(chk, chk.table(data, "top level", "report"))
     if scenario.motion is not None:
         scenario.warnings = list(scenario.motion.warnings)
     return scenario

@@ -26,9 +26,10 @@ import numpy as np
 
 from . import expect, model
 from .checker import Checker, flatten
+from .fmu.structure_interface import OUTPUT_NAMES
 from .fmufile import fmu_info
 from .model import OUTPUT_UNITS
-from .output import Staging, refuse_foreign, save_figure, strict_json, write_text
+from .output import Staging, refuse_foreign, strict_json, write_text
 from .progress import Progress
 from .motion import step_inputs
 from .scenario import (DERIVED, MODEL_KEYS, PARAMETERS, ScenarioError, model_layer,
@@ -37,7 +38,7 @@ from .scenario import (DERIVED, MODEL_KEYS, PARAMETERS, ScenarioError, model_lay
 PARTIAL = "sweep.partial.csv"
 #: held (fcntl.flock) by the sweep writing into the folder: a second one into it is refused
 LOCK = ".isofmu-sweep.lock"
-FILES = ["sweep.csv", "sweep.png", "summary.json"]
+FILES = ["sweep.csv", "sweep.svg", "sweep.png", "summary.json"]
 #: Most points of one sweep (grid points times cases): beyond this the grid, its rows and its
 #: results would take minutes to set up and gigabytes to hold before the first point runs.
 MAX_POINTS = 100_000
@@ -436,48 +437,86 @@ def check(expectations, axes, points, peaks, outputs):
     return rows
 
 
+def fixed_base_peaks(scenario, case):
+    """max |output| of every output of the scenario with the case's own parameters (the swept
+    ones at their unswept values) on a fixed base: the dashed reference of the sweep figure.
+    One run of the kernel's stepper in Python (a few ms: the run is a few thousand steps)."""
+    from .fmu import kernel
+    p = dict(case.params, fixed_base=True)
+    n = int(round(scenario.stop_time / scenario.step))
+    rows = np.asarray(step_inputs(scenario.motion, np.arange(n) * scenario.step,
+                                  scenario.input_hold)).reshape(n, -1).tolist()
+    step = kernel.Kernel(p).stepper(scenario.step)
+    buf, top = [0.0] * kernel.N_OUTPUTS, np.zeros(kernel.N_OUTPUTS)
+    index = {name: i for i, name in enumerate(OUTPUT_NAMES)}
+    for row in rows:
+        step(buf, 0, row[0], row[1] if len(row) > 1 else 0.0)
+        top = np.maximum(top, np.abs(buf))
+    return {o: float(top[index[o]]) for o in scenario.outputs}
+
+
 def plot(scenario, axes, points, peaks, found, out_dir):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(8.5, 4.8))
-    first = axes[0]
-    for case in scenario.cases:
-        others = list(itertools.product(*[a.values for a in axes[1:]])) or [()]
-        for rest in others:
+    """The figure of the sweep (isofmu.figures.sweep): the peaks over the first axis, a curve
+    per output, case and value of the other axes; one axis per unit. The dashed fixed-base
+    reference is the same output's peak with a fixed base at the case's own parameters, for
+    the outputs the swept parameters do not belong to (an equipment parameter swept: the
+    structure's line is the equipment's rigid limit, ω_e >> ω_s, Fig. 22.14's right end)."""
+    from . import figures
+    from .units import body, name
+    first, outputs = axes[0], scenario.outputs
+    others = list(itertools.product(*[a.values for a in axes[1:]])) or [()]
+    curves = []
+    for c, case in enumerate(scenario.cases):
+        for r, rest in enumerate(others):
             sel = [p for p in points if p.case == case.name and tuple(p.values[1:]) == rest]
             x = [p.values[0] for p in sel]
-            for j, o in enumerate(scenario.outputs):
-                label = o if len(scenario.cases) == 1 else f"{case.name}: {o}"
+            for j, o in enumerate(outputs):
+                text = name(o) if len(scenario.cases) == 1 else f"{case.name}: {name(o)}"
                 if rest:
-                    label += " (" + ", ".join(f"{a.name} = {v:g}" for a, v in
-                                              zip(axes[1:], rest)) + ")"
-                ax.plot(x, [peaks[p.index][j] for p in sel], lw=1.2, label=label)
-    if first.log:
-        ax.set_xscale("log")
+                    text += " (" + ", ".join(f"{a.name} = {v:g}" for a, v in
+                                             zip(axes[1:], rest)) + ")"
+                curves.append((o, text, x, [peaks[p.index][j] for p in sel],
+                               c * len(others) + r))
+    swept = {a.name.split(".")[0] for a in axes}
+    references = []
+    for case in scenario.cases:
+        if case.params["fixed_base"]:
+            continue
+        fixed = fixed_base_peaks(scenario, case)
+        for o in outputs:
+            if o.split(".")[0] in swept or not fixed[o]:
+                continue
+            text = f"fixed base: {body(o).lower()}"
+            if o == "structure.acceleration" and "equipment" in swept:
+                text += " (= the equipment's rigid limit)"
+            elif o == "base.acceleration":
+                text += " = ground (PGA)"
+            if len(scenario.cases) > 1:
+                text = f"{case.name}, {text}"
+            references.append((fixed[o], OUTPUT_UNITS[o], text, o))
     entry = next(iter(found.values()), {})
-    for key, style, text in (("critical_frequency_ratio", "--", "critical ratio (eq. 22.26)"),
-                             ("tuning_frequency_ratio", ":", "ω₁/ω_s (tuning)")):
-        if key in entry:
-            ax.axvline(entry[key], color="k", ls=style, lw=0.9,
-                       label=f"{text} = {entry[key]:.3f}")
+    vlines = [(entry[key], f"{text} = {entry[key]:.3f}", style)
+              for key, style, text in (("critical_frequency_ratio", "--",
+                                        "critical ratio (eq. 22.26)"),
+                                       ("tuning_frequency_ratio", ":",
+                                        r"tuning $\omega_1/\omega_s$ (eq. 22.13)"))
+              if key in entry]
+    markers = []
     crossing = entry.get("equipment_below_structure_up_to")
     if crossing is not None and len(scenario.cases) == 1 and len(axes) == 1:
         sel = [p for p in points if p.case == scenario.cases[0].name]
         ys = np.interp(math.log(crossing) if first.log else crossing,
                        [math.log(p.values[0]) if first.log else p.values[0] for p in sel],
-                       [peaks[p.index][scenario.outputs.index("structure.acceleration")]
-                        for p in sel])
-        ax.plot([crossing], [ys], "kv", ms=7,
-                label=f"equipment drops below structure at {crossing:.3f}")
-    units = {OUTPUT_UNITS[o] for o in scenario.outputs}
-    ax.set_xlabel(first.name + (" (ω_e/ω_s)" if first.name == "equipment.frequency_ratio"
-                                else ""))
-    ax.set_ylabel(f"peak absolute value [{', '.join(sorted(units))}]")
-    ax.set_title(f"{scenario.name}: peaks over {', '.join(a.name for a in axes)}", fontsize=10)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    return save_figure(fig, out_dir / "sweep.png")
+                       [peaks[p.index][outputs.index("structure.acceleration")] for p in sel])
+        markers.append((crossing, float(ys), "m/s2",
+                        f"equipment drops below structure at {crossing:.3f}"))
+    ratio = first.name == "equipment.frequency_ratio"
+    x_label = r"Equipment frequency ratio $\omega_e/\omega_s$" if ratio else first.name
+    over = r"$\omega_e/\omega_s$" if ratio and len(axes) == 1 else \
+        ", ".join(a.name for a in axes)
+    return figures.sweep(out_dir, over, x_label, first.log, curves,
+                         OUTPUT_UNITS, vlines, markers, references,
+                         scenario.description or scenario.name, scenario.report_units)
 
 
 def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False, quiet=False,
@@ -571,7 +610,8 @@ def _compute_logged(partial, points, peaks, execute, progress):
 
 
 def _publish(scenario, out_dir, axes, points, peaks, found, summary):
-    """sweep.csv (sorted by point), sweep.png and summary.json, staged and put in place."""
+    """sweep.csv (sorted by point), sweep.svg/.png and summary.json, staged and put in
+    place."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(_header(axes, scenario.outputs))

@@ -1,12 +1,10 @@
 """The time-history study of ``isofmu run``: every case driven through the FMU by the
-scenario's ground motion; one CSV per case, the peaks in summary.json, one plot per output with
-the cases overlaid, and the terminal table of peaks."""
-
-from pathlib import Path
+scenario's ground motion; one CSV per case, the peaks in summary.json, the figures
+(``isofmu.figures``), and the terminal table of peaks."""
 
 import numpy as np
 
-from . import expect, output
+from . import expect, figures, output, units
 from .model import OUTPUT_UNITS, PEAK_OUTPUTS
 from .motion import input_at, step_inputs
 from .scenario import ScenarioError
@@ -106,61 +104,33 @@ def write(scenario, out_dir, result, summary):
     return files
 
 
-def ground_motion_title(info):
-    """The ground-motion plot's title: what the record is (event, station, component, file,
-    unit, dt, NPTS, PGA of the file and its time, as summary.json's ground_motion.record) and
-    how it was used (PGA and scale of the motion run), so a plot read alone says what shook."""
-    rec = info.get("record")
-    used = (f"PGA {info['pga_m_s2']:.4g} m/s2 at {info['pga_time_s']:.3g} s, "
-            f"scale {info['scale_factor']:.5g}")
-    if rec is None:
-        return f"Ground motion: {info['source']} ({used})"
-    what = ", ".join(rec[k] for k in ("event", "station", "component") if rec.get(k))
-    first = f"Ground motion: {what}" if what else "Ground motion"
-    return (f"{first}\n{Path(rec['file']).name}: {rec['unit']}, dt {rec['dt_s']:g} s, "
-            f"NPTS {rec['npts']}, PGA {rec['pga_m_s2']:.4g} m/s2 ({rec['pga_g']:.4g} g) at "
-            f"{rec['pga_time_s']:.3g} s; run: {used}")
-
-
-def plot(scenario, out_dir, result):
-    """The ground motion, and each output with the cases overlaid (matplotlib, headless)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    times, files = result.times, []
-    fig, ax = plt.subplots(figsize=(9, 3.5))
-    ax.plot(times, result.ground, lw=0.7, color="k")
-    ax.set_title(ground_motion_title(scenario.motion_info), fontsize=9)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("ground acceleration [m/s2]")
-    ax.grid(True, alpha=0.3)
-    files.append(output.save_figure(fig, out_dir / "ground_motion.png"))
+def plot(scenario, out_dir, result, summary):
+    """The figures (isofmu.figures, SVG and PNG): the ground motion, one figure per output with
+    a panel per case, the equipment against the structure (Fig. 22.13) and the floor spectra."""
+    shown = scenario.report_units
+    cases = [(c.name, bool(c.params["fixed_base"])) for c in scenario.cases]
+    times, text = result.times, scenario.description or scenario.name
+    files = figures.ground_motion(out_dir, times, result.ground, scenario.motion_info, text,
+                                  shown)
     for o in scenario.outputs:
-        fig, ax = plt.subplots(figsize=(9, 3.5))
-        for i, case in enumerate(scenario.cases):
-            y = result.series[case.name][o]
-            pk, tp = peak(times, y)
-            ax.plot(times, y, lw=0.8, zorder=len(scenario.cases) - i,
-                    label=f"{case.name} (peak {pk:.3g} {OUTPUT_UNITS[o]} at {tp:.2f} s)")
-        ax.set_title(f"{scenario.name}: {o}", fontsize=10)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel(_label(o))
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
-        files.append(output.save_figure(fig, out_dir / f"{output.file_name(o)}.png"))
+        files += figures.output_panels(out_dir, times, result.series, cases, o,
+                                       OUTPUT_UNITS[o], text, shown)
+    files += figures.equipment_vs_structure(out_dir, times, result.series, cases, text, shown)
+    files += figures.spectra_of(out_dir, summary, text, shown)
     return files
 
 
 def table_lines(summary):
-    """The ground motion and the peak of every output of every case."""
+    """The ground motion and the peak of every output of every case, in the [report] units."""
     g = summary["ground_motion"]
+    shown = units.from_dict(summary.get("report", {}).get("units"))
+    acc = shown.unit("m/s2")
     lines = [f"ground motion: {g['source']}, scale {g['scale_factor']:.6g}, PGA "
-             f"{g['pga_m_s2']:.4f} m/s2, dt {g['dt_s']:g} s, {g['duration_s']:g} s; "
-             f"step {summary['simulation']['step_s']:g} s",
+             f"{shown.convert(g['pga_m_s2'], 'm/s2'):.5g} {acc}, dt {g['dt_s']:g} s, "
+             f"{g['duration_s']:g} s; step {summary['simulation']['step_s']:g} s",
              f"{'case':24s} {'output':26s} {'peak':>12s} {'unit':6s} {'at [s]':>8s}"]
     for cname, c in summary["cases"].items():
         for o, pk in c["peaks"].items():
-            lines.append(f"{cname:24s} {o:26s} {pk['peak']:12.5g} {pk['unit']:6s} "
-                         f"{pk['time_s']:8.2f}")
+            lines.append(f"{cname:24s} {o:26s} {shown.convert(pk['peak'], pk['unit']):12.5g} "
+                         f"{shown.unit(pk['unit']):6s} {pk['time_s']:8.2f}")
     return lines
