@@ -1,5 +1,5 @@
-"""Command line: ``isofmu <command>`` (run, sweep, design, modal, system, export-crosscheck,
-check).
+"""Command line: ``isofmu <command>`` (run, report, sweep, design, modal, system,
+export-crosscheck, check).
 
 Every command maps its failures to one exit code in ``_carry_out``: 2 for bad input (also an
 ``--fmu`` that cannot be loaded here, a ``--run`` host that is not installed) or an unwritable
@@ -216,6 +216,37 @@ def _run(args):
     if args.check and failed:
         print(f"isofmu: {len(failed)} expectation(s) failed", file=sys.stderr)
         return 1
+    return 0
+
+
+def _report(args):
+    """``isofmu report RESULTS_DIR``: report.html again from a run's summary.json and figures."""
+    import json
+    from .output import ForeignFiles
+    from .report import REPORT, regenerate
+    folder = Path(args.results)
+    summary = folder / "summary.json"
+    if not folder.is_dir():
+        return _error(f"report: {folder}: no such folder")
+    try:
+        data = json.loads(summary.read_text("utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as err:
+        return _error(f"report: {summary}: not a readable summary of isofmu run "
+                      f"({getattr(err, 'strerror', None) or err})")
+    if not isinstance(data, dict) or not isinstance(data.get("cases"), dict) or \
+            "outputs" not in data:
+        return _error(f"report: {summary}: not the summary of an isofmu run (a sweep's "
+                      "results have no report)")
+    try:
+        path = regenerate(folder)
+    except ForeignFiles as err:
+        return _error(f"report: {folder}: {err.strerror}")
+    except OSError as err:
+        return _error(f"report: {folder / REPORT}: cannot write it ({err.strerror or err})")
+    except (KeyError, TypeError, ValueError) as err:
+        return _error(f"report: {summary}: lacks what the report shows ({type(err).__name__}: "
+                      f"{err})")
+    print(f"wrote {path}")
     return 0
 
 
@@ -446,6 +477,10 @@ def main(argv=None):
                    help="exit with 1 if an [[expect]] bound is not met")
     p.add_argument("--fmu", help="FMU to run (default: dist/, built if missing or stale)")
     p.set_defaults(func=_run)
+    p = sub.add_parser("report", help="write report.html again from a results folder of "
+                                      "'isofmu run' (its summary.json and figures)")
+    p.add_argument("results", metavar="RESULTS_DIR", help="e.g. results/<scenario name>")
+    p.set_defaults(func=_report)
     p = sub.add_parser("sweep", help="a scenario over a grid of parameters (its [sweep] table)")
     p.add_argument("scenario", help="scenario TOML file with a [sweep] table")
     p.add_argument("--workers", type=int, help="local worker processes (default: CPU count)")

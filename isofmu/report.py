@@ -20,6 +20,9 @@ from .figures import fundamental_period, pga_text, record_title
 from .units import label, name, number
 
 REPORT = "report.html"
+#: the page may load nothing but its inline style and its data: images (a browser refuses,
+#: and says so, anything else)
+CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
 
 CSS = """
 body { font: 14px/1.45 system-ui, -apple-system, "Segoe UI", Roboto, "DejaVu Sans", sans-serif;
@@ -50,6 +53,8 @@ def write(folder, summary=None):
     folder = Path(folder)
     if summary is None:
         summary = json.loads((folder / "summary.json").read_text("utf-8"))
+    else:  # as summary.json holds it (non-finite bounds as null): one report either way
+        summary = json.loads(output.strict_json(summary))
     return output.write_text(folder / REPORT, render(summary, folder))
 
 
@@ -161,6 +166,7 @@ def render(summary, folder):
                                units_module.QUANTITIES.items() if units.unit(si) != si)
                       or "SI units") + "; the CSV files and summary.json are SI.</p>")
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f'<meta http-equiv="Content-Security-Policy" content="{CSP}">'
             f"<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
             f"<title>{_e(title)}</title><style>{CSS}</style></head><body><main>"
             + "\n".join(parts) + "</main></body></html>\n")
