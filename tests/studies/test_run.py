@@ -5,7 +5,6 @@ and what a failed run leaves behind."""
 import hashlib
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,7 +12,6 @@ import pytest
 from helpers import ELCENTRO, ELCENTRO_SCENARIO, GOOD_SCENARIO as GOOD, GROUPS, SCENARIOS
 from helpers import isofmu_run as isofmu
 from helpers import write_scenario as write
-from isofmu import output as output_module
 from reference import (HANDBOOK_PGA, TABLE_22_2, damped_transmissibility, foh_response, mck,
                        zoh_response)
 
@@ -185,33 +183,20 @@ def test_the_zero_order_hold_is_kept_for_co_simulation_studies(tmp_path, fmu_pat
         assert got == pytest.approx(np.max(np.abs(ref[name])), rel=1e-9), name
 
 
-def test_plots_exist_are_nonempty_and_labelled(elcentro_run, fmu_path, tmp_path, monkeypatch):
+def test_figures_exist_as_svg_and_png_and_are_not_blank(elcentro_run):
+    """The figures of the run (their content: tests/studies/test_figures.py): the ground
+    motion, one per output, the equipment against the structure (Fig. 22.13) and, when the
+    summary has spectra, the floor spectra; each as SVG and PNG."""
     import matplotlib.image as mpimg
     out, summary = elcentro_run
-    pngs = sorted(out.glob("*.png"))
-    assert {p.name for p in pngs} == {"ground_motion.png"} | {
-        f"{o}.png" for o in summary["outputs"]}
-    for p in pngs:
+    stems = {"ground_motion", "equipment_vs_structure"} | set(summary["outputs"])
+    if "spectra" in summary:
+        stems.add("floor_spectra")
+    assert {p.stem for p in out.glob("*.png")} == {p.stem for p in out.glob("*.svg")} == stems
+    for p in out.glob("*.png"):
         img = mpimg.imread(p)
         assert p.stat().st_size > 10_000 and img.shape[0] > 300 and img.shape[1] > 800
         assert np.std(img[..., :3]) > 0.05  # not a blank canvas
-    labels = []
-    real_save = output_module.save_figure
-
-    def spy(fig, path):
-        ax = fig.axes[0]
-        labels.append((Path(path).name, ax.get_xlabel(), ax.get_ylabel(), ax.get_title(),
-                       len(ax.get_lines())))
-        return real_save(fig, path)
-
-    monkeypatch.setattr(output_module, "save_figure", spy)
-    assert isofmu(ELCENTRO_SCENARIO, "--quiet", "--out", tmp_path, "--fmu", fmu_path) == 0
-    for name, xlabel, ylabel, title, lines in labels:
-        assert xlabel == "time [s]" and title, name
-        assert "[" in ylabel and "]" in ylabel, name
-        assert lines == (1 if name == "ground_motion.png" else 2), name  # cases overlaid
-    assert ("structure.acceleration.png", "time [s]", "structure.acceleration [m/s2]") in \
-        [lab[:3] for lab in labels]
 
 
 @pytest.mark.parametrize("name", ["harmonic_equipment_resonance", "harmonic_isolation_resonance"])
