@@ -375,6 +375,10 @@ def transmissibility(out_dir, output_name, si, curves, points, naturals, descrip
                 label=plain(text))
     ax.set_xscale("log")
     ax.set_yscale("log")
+    xs = np.concatenate([np.asarray(c[0], float) for c in curves] +
+                        [np.asarray(p[0], float) for p in points])
+    ax.set_xlim(xs.min(), xs.max())
+    _log_ticks(ax.xaxis, xs.min(), xs.max())
     if hi > 0:
         ax.set_ylim(lo / 3, hi * 3)
     for i, wn in enumerate(naturals):
