@@ -10,7 +10,8 @@ share: the FMU instance and progress bar, the summary's common part, the staging
 from pathlib import Path
 
 from .fmu.structure_interface import INTEGRATORS
-from . import expect, frequency_response, time_history
+from . import engineering, expect, frequency_response, time_history
+from .checker import ScenarioError
 from .fmufile import fmu_info
 from .model import OUTPUT_UNITS
 from .output import Staging, strict_json, write_text
@@ -26,6 +27,11 @@ def study_of(scenario):
 def run(scenario, fmu, out_dir, quiet=False):
     """Run every case; write the results into out_dir. Returns the summary dict."""
     study = study_of(scenario)
+    metrics = [o for o in scenario.outputs if o in engineering.SWEEP_METRICS]
+    if metrics:
+        raise ScenarioError(f"{scenario.path}: [simulation] outputs: \"{metrics[0]}\" is a "
+                            "sweep value (isofmu sweep); isofmu run reports it in summary.json "
+                            "as each case's spectral_demand")
     study.check(scenario)
     info = fmu_info(fmu)
     runner = FmuRunner(fmu, instance_name=scenario.name)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import motion, paths
+from . import engineering, motion, paths, spectra
 from .fmu import kernel
 from .fmu import structure_interface as interface
 from .fmu.variables import BOOLEAN, INTEGER
@@ -97,6 +97,7 @@ class Scenario:
     frequency_response: FrequencyResponse = None
     sweep: dict = None        # the raw [sweep] table; isofmu.sweep validates it
     input_hold: str = "linear"  # motion.HOLDS: the input's shape over a communication step
+    spectra: "SpectraSettings" = None  # [spectra]: the response spectra of a time history
     warnings: list = field(default_factory=list)  # one line each, said on stderr by load
 
 
@@ -413,9 +414,64 @@ def _scaled(chk, table, where, rec):
 # ----------------------------------------------------------------------------------------------
 # The whole file
 # ----------------------------------------------------------------------------------------------
+# Response spectra
+# ----------------------------------------------------------------------------------------------
+
+@dataclass
+class SpectraSettings:
+    dampings: list
+    periods: np.ndarray
+    broadening: float
+
+
+SPECTRA_KEYS = {"damping", "periods", "broadening"}
+PERIOD_RANGE_KEYS = {"min", "max", "count"}
+
+
+def spectra_settings(chk, table):
+    """[spectra]: damping = [0.05] (ratios in (0, 1)), periods = {min = 0.01, max = 10,
+    count = 200} (log-spaced) or a list of periods in s, broadening = 0.15 (ASCE 4)."""
+    where = "[spectra]"
+    chk.keys(table, where, SPECTRA_KEYS)
+    damping = table.get("damping", list(spectra.DEFAULT_DAMPING))
+    if not isinstance(damping, list) or not damping:
+        raise chk.error(f"{where} damping = {damping!r}", "expected a non-empty list of "
+                        "damping ratios, e.g. [0.02, 0.05]")
+    for i, value in enumerate(damping):
+        zeta = chk.number({"damping": value}, where, "damping")
+        if not 0.0 <= zeta < 1.0:
+            raise chk.error(f"{where} damping[{i}] = {value!r}", "must be in [0, 1) "
+                            "(an underdamped oscillator)")
+    periods = table.get("periods", {})
+    if isinstance(periods, dict):
+        pw = f"{where} periods"
+        chk.keys(periods, pw, PERIOD_RANGE_KEYS)
+        lo = chk.number(periods, pw, "min", spectra.DEFAULT_PERIODS[0], positive=True)
+        hi = chk.number(periods, pw, "max", spectra.DEFAULT_PERIODS[1], positive=True)
+        count = chk.integer(periods, pw, "count", spectra.DEFAULT_PERIODS[2], minimum=2,
+                            maximum=10_000)
+        if hi <= lo:
+            raise chk.error(f"{pw} max = {hi!r}", f"must be greater than min = {lo!r}")
+        grid = spectra.default_periods(lo, hi, count)
+    elif isinstance(periods, list) and periods:
+        grid = np.array([chk.number({"periods": v}, where, "periods", positive=True)
+                         for v in periods])
+        if np.any(np.diff(grid) <= 0):
+            raise chk.error(f"{where} periods = {periods!r}", "must increase")
+    else:
+        raise chk.error(f"{where} periods = {periods!r}", "expected {min, max, count} or a "
+                        "non-empty list of periods in s")
+    broadening = chk.number(table, where, "broadening", spectra.BROADENING, minimum=0.0)
+    if broadening >= 1.0:
+        raise chk.error(f"{where} broadening = {broadening!r}", "must be below 1 (a "
+                        "fraction of the period, 0.15 = +-15 %)")
+    return SpectraSettings([float(d) for d in damping], grid, broadening)
+
+
+# ----------------------------------------------------------------------------------------------
 
 TOP_KEYS = {"scenario", "model", "ground_motion", "simulation", "case", "expect",
-            "frequency_response", "sweep"}
+            "frequency_response", "sweep", "spectra"}
 SIMULATION_KEYS = {"stop_time", "step", "integrator", "substeps", "outputs", "input_hold",
                    "resample"}
 EXPECT_KEYS = {"case", "output", "stat", "min", "max", "after", "why"}
@@ -463,6 +519,8 @@ def _load(path, data):
                                      choices=set(motion.HOLDS))
     if "sweep" in data:
         scenario.sweep = chk.table(data, "top level", "sweep")
+    if scenario.motion is not None:
+        scenario.spectra = spectra_settings(chk, chk.table(data, "top level", "spectra", {}))
     scenario.expectations = _expectations(chk, data, scenario)
     if scenario.motion is not None:
         scenario.warnings = list(scenario.motion.warnings)
@@ -507,7 +565,8 @@ def _folder_name_ok(name):
 
 
 def _did_you_mean(output):
-    close = difflib.get_close_matches(output, sorted(OUTPUT_UNITS), n=1)
+    close = difflib.get_close_matches(output, sorted(OUTPUT_UNITS) +
+                                      sorted(engineering.SWEEP_METRICS), n=1)
     return f' (did you mean "{close[0]}"?)' if close else ""
 
 
@@ -516,7 +575,7 @@ def _outputs(chk, sim):
     if not (isinstance(outputs, list) and outputs and all(isinstance(o, str) for o in outputs)):
         raise chk.error(f"[simulation] outputs = {outputs!r}", "expected a list of output names")
     for o in outputs:
-        if o not in OUTPUT_UNITS:
+        if o not in OUTPUT_UNITS and o not in engineering.SWEEP_METRICS:
             raise chk.error("[simulation] outputs", f'unknown output "{o}"{_did_you_mean(o)}')
     return list(outputs)
 

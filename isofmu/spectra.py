@@ -17,8 +17,6 @@ PSa = w^2 Sd and PSv = w Sd (pseudo-acceleration, pseudo-velocity), Sd = max |u|
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
-from scipy.signal import lfilter
 
 #: 200 periods log-spaced from 0.01 s to 10 s (the issue's and most codes' range)
 DEFAULT_PERIODS = (0.01, 10.0, 200)
@@ -61,6 +59,7 @@ def sdof_filters(periods, damping, h):
     transposed direct form), per unit a_0, for filtering a_1, a_2, ... after a start at rest at
     the first sample (u_0 = 0): the past is a_0 = 1, a_{-1} = 0, u_0 = 0 and the virtual
     u_{-1} of z_{-1} = -P^-1 q1, from which the recursion lands on z_0 = 0."""
+    from scipy.linalg import expm  # here: scipy takes a second to import, most commands need none
     w = 2.0 * np.pi / np.asarray(periods, dtype=float)
     a = np.zeros((len(w), 4, 4))
     a[:, 0, 1] = 1.0
@@ -85,6 +84,7 @@ def response_spectra(accel, h, periods=None, dampings=DEFAULT_DAMPING):
     """Displacement spectra of ``accel`` (m/s2, samples h apart along the last axis; any
     leading axes are more series of the same length), each oscillator at rest at the first
     sample."""
+    from scipy.signal import lfilter
     accel = np.asarray(accel, dtype=float)
     periods = default_periods() if periods is None else np.asarray(periods, dtype=float)
     dampings = np.atleast_1d(np.asarray(dampings, dtype=float))

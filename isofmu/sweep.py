@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import expect, model
+from . import engineering, expect, model
+from .engineering import unit_of
 from .checker import Checker, flatten
 from .fmufile import fmu_info
-from .model import OUTPUT_UNITS
 from .output import Staging, refuse_foreign, save_figure, strict_json, write_text
 from .progress import Progress
 from .motion import step_inputs
@@ -172,12 +172,15 @@ def points_of(scenario, axes):
     return points
 
 
-def fingerprint(axes, points, accel, step, outputs, input_hold, fmu_guid):
+def fingerprint(axes, points, accel, step, outputs, input_hold, fmu_guid, spectra=None):
     """Identifies the sweep's results by what they are computed from, after parsing and
     resolving (so a comment in the scenario changes nothing, a changed record does): the axes,
     every point's parameters, the ground-motion samples and step, the outputs, the input hold
-    and the FMU's GUID."""
-    h = hashlib.sha256(json.dumps({
+    and the FMU's GUID (and the spectra settings a spectral value is computed with)."""
+    what = {}
+    if any(o in engineering.SWEEP_METRICS for o in outputs) and spectra is not None:
+        what["spectra"] = [spectra.dampings[0], spectra.broadening]
+    h = hashlib.sha256(json.dumps({**what,
         "axes": [[a.name, a.values] for a in axes],
         "points": [[p.case, list(p.values), sorted(p.params.items())] for p in points],
         "step": float(step), "samples": len(accel), "outputs": list(outputs),
@@ -202,24 +205,26 @@ def _process_setup():
     init_worker()
 
 
-def _pool_init(fmu_path, accel, step, outputs):
+def _pool_init(fmu_path, accel, step, outputs, spectra=None):
     _process_setup()
-    _worker_init(fmu_path, accel, step, outputs)
+    _worker_init(fmu_path, accel, step, outputs, spectra)
 
 
-def _worker_init(fmu_path, accel, step, outputs):
+def _worker_init(fmu_path, accel, step, outputs, spectra=None):
     from .runner import FmuRunner
     _WORKER.clear()
     _WORKER.update(runner=FmuRunner(fmu_path, instance_name=f"sweep{os.getpid()}"),
-                   accel=np.asarray(accel), step=step, outputs=list(outputs))
+                   accel=np.asarray(accel), step=step, outputs=list(outputs),
+                   spectra=spectra)
 
 
 def _worker_run(index, params):
     w = _WORKER
-    return index, w["runner"].peaks(w["accel"], w["step"], w["outputs"], params=params).tolist()
+    return index, engineering.point_values(w["runner"], w["accel"], w["step"], w["outputs"],
+                                           params, w["spectra"])
 
 
-def _dask_run(index, params, fmu_bytes, guid, accel, step, outputs):
+def _dask_run(index, params, fmu_bytes, guid, accel, step, outputs, spectra=None):
     """A Dask task: the FMU arrives as bytes, is written once per worker process and loaded
     once; later tasks on that worker reuse the instance."""
     key = (guid, step, len(accel), tuple(outputs))
@@ -230,14 +235,14 @@ def _dask_run(index, params, fmu_bytes, guid, accel, step, outputs):
             path.write_bytes(fmu_bytes)
         if "runner" in _WORKER:
             _WORKER["runner"].close()
-        _worker_init(path, accel, step, outputs)
+        _worker_init(path, accel, step, outputs, spectra)
         _WORKER["key"] = key
     return _worker_run(index, params)
 
 
-def run_local(points, fmu, accel, step, outputs, workers, on_result):
+def run_local(points, fmu, accel, step, outputs, workers, on_result, spectra=None):
     if workers <= 1:
-        _worker_init(fmu, accel, step, outputs)
+        _worker_init(fmu, accel, step, outputs, spectra)
         try:
             for p in points:
                 on_result(*_worker_run(p.index, p.params))
@@ -247,7 +252,7 @@ def run_local(points, fmu, accel, step, outputs, workers, on_result):
     ctx = get_context("spawn")  # a fresh interpreter per worker: nothing of the parent's FMI state
     with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_pool_init,
                              initargs=(str(fmu), np.asarray(accel).tolist(), step,
-                                       outputs)) as pool:
+                                       outputs, spectra)) as pool:
         futures = [pool.submit(_worker_run, p.index, p.params) for p in points]
         try:
             for f in as_completed(futures):
@@ -258,7 +263,8 @@ def run_local(points, fmu, accel, step, outputs, workers, on_result):
             raise
 
 
-def run_dask(points, fmu, accel, step, outputs, scheduler, on_result, client=None):
+def run_dask(points, fmu, accel, step, outputs, scheduler, on_result, client=None,
+             spectra=None):
     try:
         from distributed import Client, as_completed as dask_completed
     except ImportError:
@@ -271,7 +277,7 @@ def run_dask(points, fmu, accel, step, outputs, scheduler, on_result, client=Non
         fmu_bytes = client.scatter(Path(fmu).read_bytes(), broadcast=True)
         accel_f = client.scatter(np.asarray(accel), broadcast=True)
         futures = [client.submit(_dask_run, p.index, p.params, fmu_bytes, guid, accel_f, step,
-                                 outputs, pure=False) for p in points]
+                                 outputs, spectra, pure=False) for p in points]
         for f in dask_completed(futures):
             on_result(*f.result())
     finally:
@@ -285,7 +291,11 @@ def run_dask(points, fmu, accel, step, outputs, scheduler, on_result, client=Non
 
 def _header(axes, outputs):
     return (["point", "case"] + [a.name for a in axes] +
-            [f"peak {o} [{OUTPUT_UNITS[o]}]" for o in outputs])
+            [f"{_value_name(o)} [{unit_of(o)}]" for o in outputs])
+
+
+def _value_name(output):
+    return output if output in engineering.SWEEP_METRICS else f"peak {output}"
 
 
 def _row(point, peaks):
@@ -470,7 +480,7 @@ def plot(scenario, axes, points, peaks, found, out_dir):
                         for p in sel])
         ax.plot([crossing], [ys], "kv", ms=7,
                 label=f"equipment drops below structure at {crossing:.3f}")
-    units = {OUTPUT_UNITS[o] for o in scenario.outputs}
+    units = {unit_of(o) for o in scenario.outputs}
     ax.set_xlabel(first.name + (" (ω_e/ω_s)" if first.name == "equipment.frequency_ratio"
                                 else ""))
     ax.set_ylabel(f"peak absolute value [{', '.join(sorted(units))}]")
@@ -496,7 +506,7 @@ def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
     n = int(round(scenario.stop_time / scenario.step))
     accel = step_inputs(scenario.motion, np.arange(n) * scenario.step, scenario.input_hold)
     fp = fingerprint(axes, points, accel, scenario.step, outputs, scenario.input_hold,
-                     info["guid"])
+                     info["guid"], scenario.spectra)
     out_dir = Path(out_dir)
     refuse_foreign(out_dir, FILES, keep=(PARTIAL, LOCK))
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -522,9 +532,11 @@ def _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, clien
 
     def execute(on_result):
         if scheduler or client is not None:
-            run_dask(todo, fmu, accel, scenario.step, outputs, scheduler, on_result, client)
+            run_dask(todo, fmu, accel, scenario.step, outputs, scheduler, on_result, client,
+                     scenario.spectra)
         else:
-            run_local(todo, fmu, accel, scenario.step, outputs, workers, on_result)
+            run_local(todo, fmu, accel, scenario.step, outputs, workers, on_result,
+                      scenario.spectra)
 
     # the log starts again with only the rows accepted (a torn or bad row is not appended to)
     write_text(partial, _partial_header(fp, axes, outputs) +
@@ -593,7 +605,7 @@ def format_summary(s):
     for case, entry in s["findings"].items():
         for o in s["outputs"]:
             lines.append(f"  {case}: {o} is largest ({entry[o]['max']:.4g} "
-                         f"{OUTPUT_UNITS[o]}) at {s['axes'][0]['name']} = "
+                         f"{unit_of(o)}) at {s['axes'][0]['name']} = "
                          f"{entry[o]['argmax']:.4g}")
         for key in ("critical_frequency_ratio", "tuning_frequency_ratio",
                     "equipment_below_structure_up_to"):

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import expect, output
+from . import engineering, expect, output
 from .model import OUTPUT_UNITS, PEAK_OUTPUTS
 from .motion import input_at, step_inputs
 from .scenario import ScenarioError
@@ -29,9 +29,16 @@ def total_steps(scenario):
     return len(scenario.cases) * steps(scenario)
 
 
+def csv_stems(scenario, case):
+    """The CSV files a case writes (without .csv): its time history, and its spectra."""
+    stem = output.file_name(case.name)
+    return [stem] + ([f"spectra_{stem}"] if scenario.spectra is not None else [])
+
+
 def check(scenario):
-    """Refuse, before anything runs, cases whose names give the same CSV file name."""
-    names = [output.file_name(c.name) for c in scenario.cases]
+    """Refuse, before anything runs, cases whose names give the same CSV file name (also
+    through the spectra files: a case "spectra_x" and a case "x")."""
+    names = [stem for c in scenario.cases for stem in csv_stems(scenario, c)]
     if len(set(names)) < len(names):
         clash = next(n for n in names if names.count(n) > 1)
         raise ScenarioError(f"{scenario.path}: [[case]] names map to the same file name "
@@ -51,7 +58,8 @@ def simulate(scenario, runner, progress):
     times = np.round(np.arange(n + 1) * scenario.step, 12)  # 0.06, not 0.06000000000000001
     inputs = step_inputs(scenario.motion, times[:-1], scenario.input_hold)
     # the FMU's running peaks are recorded for every case (summary.json: fmu_running_peaks)
-    names = scenario.outputs + [o for o in PEAK_OUTPUTS if o not in scenario.outputs]
+    # and what the engineering quantities and spectra are computed from
+    names = list(dict.fromkeys(scenario.outputs + PEAK_OUTPUTS + engineering.needed_outputs()))
     series = {}
     for case in scenario.cases:
         out = runner.run(inputs, scenario.step, names, params=case.params, progress=progress)
@@ -61,6 +69,12 @@ def simulate(scenario, runner, progress):
     else:  # the record's line: its value at every communication point
         ground = input_at(scenario.motion, times)
     return Result(times, ground, series)
+
+
+def _record_line(scenario, times):
+    """The ground motion as the spectra see it: the record's line at the communication points
+    (with a zero-order hold too: a spectrum is of the record, not of what a master held)."""
+    return input_at(scenario.motion, times)
 
 
 def check_expectations(scenario, result):
@@ -92,18 +106,52 @@ def write(scenario, out_dir, result, summary):
                              "input_hold": scenario.input_hold,
                              "input": INPUT_TEXT[scenario.input_hold]}
     summary["ground_motion"] = dict(scenario.motion_info)
+    if scenario.spectra is not None:
+        summary["spectra"] = {
+            "damping": scenario.spectra.dampings, "periods_s": scenario.spectra.periods.tolist(),
+            "broadening": scenario.spectra.broadening,
+            "method": "linear elastic SDOF, exact map for the record linear between the "
+                      "communication points (Nigam-Jennings), at rest at t = 0, peaks at "
+                      "the communication points; PSa = w^2 Sd, PSv = w Sd; of the absolute "
+                      "accelerations of the ground, base mat, structure (floor) and "
+                      "equipment; demand at the equipment period T_e = 2 pi/w_e: the "
+                      "largest floor PSa within +-broadening of T_e (ASCE 4 peak "
+                      "broadening)"}
     times, files = result.times, []
     for case in scenario.cases:
         s = result.series[case.name]
         entry = summary["cases"][case.name]
         entry["peaks"] = {o: dict(zip(("peak", "time_s"), peak(times, s[o])),
                                   unit=OUTPUT_UNITS[o]) for o in scenario.outputs}
+        entry["extremes"] = {o: dict(engineering.extremes(times, s[o]), unit=OUTPUT_UNITS[o])
+                             for o in scenario.outputs}
         entry["fmu_running_peaks"] = {o: float(s[o][-1]) for o in PEAK_OUTPUTS}
+        entry["engineering"] = engineering.coefficients(times, s, case.params)
+        entry["modal"] = engineering.modal(case.params)
         columns = [times] + [s[o] for o in scenario.outputs]
         names = ["time [s]"] + [_label(o) for o in scenario.outputs]
-        files.append(output.write_csv(out_dir / f"{output.file_name(case.name)}.csv", columns,
-                                      names))
+        stems = csv_stems(scenario, case)
+        files.append(output.write_csv(out_dir / f"{stems[0]}.csv", columns, names))
+        if scenario.spectra is not None:
+            files.append(_write_spectra(scenario, out_dir, result, case, entry, stems[1]))
+    params = {c.name: c.params for c in scenario.cases}
+    ratios = engineering.reduction(summary["cases"], params)
+    if ratios is not None:
+        summary["reduction"] = ratios
     return files
+
+
+def _write_spectra(scenario, out_dir, result, case, entry, stem):
+    """A case's spectra into summary.json and spectra_<case>.csv."""
+    settings, h = scenario.spectra, scenario.step
+    levels = engineering.case_spectra(h, _record_line(scenario, result.times),
+                                      result.series[case.name], settings)
+    entry["spectra"] = engineering.spectra_json(levels)
+    entry["spectral_demand"] = engineering.spectral_demand(
+        h, result.series[case.name][engineering.SPECTRUM_LEVELS[engineering.FLOOR]],
+        case.params, settings)
+    columns, names = engineering.spectra_columns(levels)
+    return output.write_csv(out_dir / f"{stem}.csv", columns, names)
 
 
 def ground_motion_title(info):

@@ -71,5 +71,5 @@ def test_non_ascii_case_names_give_distinct_files(tmp_path, fmu_path):
     out = tmp_path / "out"
     code, err = cli_run(path, "--quiet", "--out", out, "--fmu", fmu_path)
     assert code == 0, err
-    csvs = sorted(p.name for p in out.glob("*.csv"))
+    csvs = sorted(p.name for p in out.glob("*.csv") if not p.name.startswith("spectra_"))
     assert len(csvs) == 5 and "é.csv" in csvs and "ü.csv" in csvs and "Erdbeben_1.csv" in csvs
