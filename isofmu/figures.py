@@ -53,10 +53,12 @@ def save(fig, out_dir, stem):
         plt.close(fig)
 
 
-def _figure(rows, height=1.75, extra=1.1, sharey=True):
+def _figure(rows, height=1.75, extra=1.1, sharey=True, width=WIDTH):
+    """A figure of ``rows`` stacked panels sharing the x axis; ``width`` beyond WIDTH leaves
+    room for a legend beside the axes."""
     plt = _plt()
     fig, axes = plt.subplots(rows, 1, sharex=True, sharey=sharey, squeeze=False,
-                             figsize=(WIDTH, extra + height * rows), layout="constrained")
+                             figsize=(width, extra + height * rows), layout="constrained")
     return fig, list(axes[:, 0])
 
 
@@ -210,7 +212,7 @@ def floor_spectra(out_dir, periods, ground, floors, marks, demand, damping, desc
     log period axis; ``marks`` [(period, label)] drawn as labelled vertical lines (equipment,
     isolated, fixed-structure periods); ``demand`` (period, {case: PSa}) the broadened demand at
     the equipment period: the +-band shaded, each case's demand a short horizontal bar."""
-    fig, (ax,) = _figure(1, height=3.6, extra=1.0)
+    fig, (ax,) = _figure(1, height=3.6, extra=1.0, width=WIDTH + 2.4)
     f = units.factor("m/s2")
     ax.plot(periods, np.asarray(ground) * f, color="k", lw=1.0, label="ground")
     for i, (case, psa) in enumerate(floors.items()):
@@ -242,7 +244,6 @@ def floor_spectra(out_dir, periods, ground, floors, marks, demand, damping, desc
     ax.set_ylabel(f"Pseudo-spectral acceleration PSa [{units.pretty('m/s2')}]")
     ax.grid(True, which="both", alpha=0.25)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-    fig.set_size_inches(WIDTH + 2.4, fig.get_size_inches()[1])
     _suptitle(fig, f"Floor response spectra ({damping:.0%} damping): structure vs ground",
               description)
     return save(fig, out_dir, "floor_spectra")
@@ -319,7 +320,8 @@ def sweep(out_dir, x_name, x_label, log, curves, units_of, vlines=(), markers=()
     for o, *_ in curves:
         if units_of[o] not in groups:
             groups.append(units_of[o])
-    fig, axes = _figure(len(groups), height=3.0, extra=1.2, sharey=False)
+    fig, axes = _figure(len(groups), height=3.0, extra=1.2, sharey=False,
+                         width=WIDTH + 2.8)
     outputs = list(dict.fromkeys(c[0] for c in curves))
     color = {o: COLORS[i % len(COLORS)] for i, o in enumerate(outputs)}
     for si, ax in zip(groups, axes):
@@ -348,7 +350,6 @@ def sweep(out_dir, x_name, x_label, log, curves, units_of, vlines=(), markers=()
         _log_ticks(axes[-1].xaxis, min(xs), max(xs))
     axes[-1].set_xlim(min(xs), max(xs))
     axes[-1].set_xlabel(x_label)
-    fig.set_size_inches(WIDTH + 2.8, fig.get_size_inches()[1])
     _suptitle(fig, f"Peaks over {x_name}", description)
     return save(fig, out_dir, "sweep")
 
@@ -362,7 +363,7 @@ def transmissibility(out_dir, output_name, si, curves, points, naturals, descrip
     y, label, style index, color index)] (damped FRF, closed form), ``points`` [(x, y, label,
     color index)] (the FMU), natural frequencies dotted. A ratio of SI values: no display
     units."""
-    fig, (ax,) = _figure(1, height=3.6, extra=1.0)
+    fig, (ax,) = _figure(1, height=3.6, extra=1.0, width=WIDTH + 2.6)
     lo, hi = math.inf, 0.0
     for x, y, text, style, c in curves:
         ax.plot(x, y, color=COLORS[c % len(COLORS)], **STYLES[style % len(STYLES)],
@@ -389,6 +390,5 @@ def transmissibility(out_dir, output_name, si, curves, points, naturals, descrip
                   f"[{RATIO_UNITS.get(si, si + ' per m/s²')}]")
     ax.grid(True, which="both", alpha=0.25)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-    fig.set_size_inches(WIDTH + 2.6, fig.get_size_inches()[1])
     _suptitle(fig, f"Steady-state transmissibility: {name(output_name)}", description)
     return save(fig, out_dir, output.file_name(output_name))

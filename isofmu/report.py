@@ -185,8 +185,8 @@ def _scenario(summary):
                   ("input over a step", sim.get("input", sim.get("input_hold", "")))]
     rows = []
     for cname, c in summary["cases"].items():
-        over = ", ".join(f"{k} = {_toml(v)}" for k, v in c.get("overrides", {}).items()) or \
-            "none"
+        over = ", ".join(f"{k} = {_toml(v)}" for k, v in c.get("overrides", {}).items()
+                         if k != "integrator") or "none"  # the integrator has its column
         rows.append((cname, "fixed base (eq. 22.14)" if c["parameters"]["fixed_base"] else
                      "base-isolated (eq. 22.11)", c.get("integrator", ""), over))
     return ["<h2>Scenario</h2>", _kv(pairs),
@@ -306,6 +306,8 @@ def _engineering(summary, units):
                           ("bearing_force_over_weight", "Bearing force / weight [1]")):
             x = c.get("engineering", {}).get(key)
             if x and (x.get("max") or x.get("min")):
+                if x.get("description"):  # what it is over what: the summary says
+                    text = f"{text}: {x['description'].split(': ', 1)[-1]}"
                 rows.append((text, f"{number(x['max'])} at {x['max_time_s']:.2f} s",
                              f"{number(x['min'])} at {x['min_time_s']:.2f} s"))
         if rows:
@@ -319,10 +321,9 @@ def _spectra(summary, folder, units):
     if not spec:
         return []
     parts = ["<h2>Floor response spectra</h2>",
-             f'<p class="note">{_e(spec.get("method", ""))} Dampings '
-             f"{', '.join(f'{d:.0%}' for d in spec['damping'])}; demand at the equipment "
-             f"period T<sub>e</sub> = 2π/ω<sub>e</sub>: the largest ordinate within ±"
-             f"{spec.get('broadening', 0.15):.0%} of it (peak broadening as ASCE 4 does).</p>"]
+             f'<p class="note">Damping {", ".join(f"{d:.0%}" for d in spec["damping"])}, '
+             f"broadening ±{spec.get('broadening', 0.15):.0%}. Method: "
+             f"{_e(spec.get('method', ''))}.</p>"]
     rows = []
     for cname, c in summary["cases"].items():
         dem = c.get("spectral_demand")
@@ -376,8 +377,8 @@ def _expectations(summary):
         mark = Raw('<span class="ok">ok</span>' if e["passed"] else
                    '<span class="fail">FAIL</span>')
         value = "none" if e["value"] is None else number(e["value"])
-        lo = "" if e["min"] is None else number(e["min"])
-        hi = "" if e["max"] is None else number(e["max"])
+        lo = "" if e["min"] is None else f"{e['min']:g}"  # as the scenario gives them
+        hi = "" if e["max"] is None else f"{e['max']:g}"
         rows.append((mark, e["case"], f"{e['stat']} of {e['output']}", value,
                      f"{lo} .. {hi}", e.get("why", "")))
     if not rows:
