@@ -40,7 +40,7 @@ def snapshot(fig):
                       for ln in ax.get_lines()],
             "legend": [t.get_text() for t in ax.get_legend().get_texts()]
             if ax.get_legend() else [],
-            "spans": [p.get_xy() for p in ax.patches]})
+            "spans": [tuple(p.get_bbox().intervalx) for p in ax.patches]})
     return {"suptitle": fig._suptitle.get_text() if fig._suptitle else "",
             # one line as read (a long label is wrapped to the panels' height)
             "supylabel": fig._supylabel.get_text().replace("\n", " ") if fig._supylabel else "",
@@ -169,6 +169,46 @@ def test_ground_motion_title_and_pga(elcentro_figures):
     assert f"PGA {HANDBOOK_PGA:.4f} m/s²" in right and "at 2.14 s" in right
     assert number_in(right, "(") == pytest.approx(HANDBOOK_PGA / G, rel=1e-4)
     assert number_in(right, "scaled by") == pytest.approx(HANDBOOK_PGA / 3.417, rel=1e-4)
+
+
+def test_floor_spectra_mark_the_periods_and_the_broadened_demand(elcentro_figures):
+    """The structure's (floor) PSa per case over the ground's on a log period axis 0.01-10 s
+    with plain ticks; the equipment period 2 pi/w_e (Table 22.2), the isolated and the fixed
+    fundamental periods (scipy's eigenvalues of eq. 22.11/22.14) marked; the band +-15 % of
+    T_e shaded, each case's demand the largest floor ordinate inside it (isofmu.engineering
+    reads it on a denser grid: at least the drawn curve's largest value there)."""
+    import scipy.linalg
+    _, seen = elcentro_figures
+    (ax,) = seen["floor_spectra"]["axes"]
+    assert ax["xscale"] == "log"
+    assert ax["xticklabels"] == ["0.01", "0.02", "0.05", "0.1", "0.2", "0.5", "1", "2", "5",
+                                 "10"]
+    t_e = 2 * math.pi / math.sqrt(TABLE_22_2["equipment.stiffness"] /
+                                  TABLE_22_2["equipment.mass"])
+    t_1 = [2 * math.pi / math.sqrt(scipy.linalg.eigh(*mck(fixed_base=f)[1::-1],
+                                                     eigvals_only=True)[0])
+           for f in (False, True)]
+    marks = sorted(ln["x"][0] for ln in ax["lines"] if ln["ls"] == ":" and
+                   len(ln["x"]) == 2 and ln["x"][0] == ln["x"][1])
+    assert marks == pytest.approx(sorted([t_e] + t_1), rel=1e-9)
+    lines = {ln["label"]: ln for ln in ax["lines"]}
+    ground = lines["ground"]
+    assert ground["x"][0] == pytest.approx(0.01) and ground["x"][-1] == pytest.approx(10.0)
+    assert ground["y"][0] == pytest.approx(HANDBOOK_PGA, rel=0.01)  # zero-period limit
+    floors = [lines[f"structure (floor), {c}"] for c in ("isolated", "fixed base")]
+    assert floors[0]["ls"] != floors[1]["ls"]
+    assert ax["spans"] == [pytest.approx((0.85 * t_e, 1.15 * t_e), rel=1e-9)]
+    demand = []
+    for case, floor in zip(("isolated", "fixed base"), floors):
+        bar = next(ln for label, ln in lines.items()
+                   if label.startswith(f"demand at $T_e$, {case}:"))
+        band = (floor["x"] >= 0.85 * t_e) & (floor["x"] <= 1.15 * t_e)
+        # the demand is read on a denser grid of the band than the curve is drawn on
+        assert floor["y"][band].max() * (1 - 1e-12) <= bar["y"][0] <= \
+            floor["y"][band].max() * 1.005
+        assert number_in(bar["label"], ":") == pytest.approx(bar["y"][0], rel=1e-4)
+        demand.append(bar["y"][0])
+    assert demand[0] < 0.3 * demand[1]  # isolation lowers what the equipment's floor demands
 
 
 def test_record_event_and_station_make_the_title():
