@@ -264,3 +264,35 @@ def test_isofmu_report_refuses_in_one_line(tmp_path, capsys, run):
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and why in err and "Traceback" not in err, err
     assert (theirs / "report.html").read_text() == "my own report"
+
+
+MARKUP = """
+[scenario]
+name = "markup"
+description = "<i>not markup</i> & $x$"
+[ground_motion]
+record = "records/elcentro_1940_ns.csv"
+[simulation]
+stop_time = 2.0
+[[case]]
+name = "<b>bold</b> $1"
+[[case]]
+name = "fixed & <script>"
+fixed_base = true
+"""
+
+
+def test_names_are_shown_as_written(tmp_path, fmu_path):
+    """Case names and descriptions with markup or '$' (matplotlib's mathtext) are text in the
+    figures and the page, never markup or a failed figure."""
+    from helpers import ROOT
+    path = tmp_path / "markup.toml"
+    path.write_text(MARKUP.replace("records/", (ROOT / "records").as_posix() + "/"))
+    out = tmp_path / "out"
+    assert isofmu(path, "--quiet", "--out", out, "--fmu", fmu_path) == 0
+    text = (out / "report.html").read_text("utf-8")
+    page = Page(text)
+    assert not any(t in ("i", "script") for t, _ in page.tags)
+    assert "&lt;b&gt;bold&lt;/b&gt; $1" in text and "fixed &amp; &lt;script&gt;" in text
+    assert "<title>&lt;i&gt;not markup&lt;/i&gt; &amp; $x$</title>" in text
+    assert len(list(out.glob("*.svg"))) >= 5
