@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from . import output
+from .records import G
 from .units import SI, label, name, number, quantity
 
 #: PNG resolution (the SVG is the vector original)
@@ -119,7 +120,7 @@ def pga_text(info, units=SI):
     pga = info["pga_m_s2"]
     text = f"PGA {units.text(pga, 'm/s2')}"
     if units.unit("m/s2") != "g":
-        text += f" ({number(pga / 9.80665)} g)"
+        text += f" ({number(pga / G)} g)"
     return f"{text} at {info['pga_time_s']:.2f} s"
 
 
