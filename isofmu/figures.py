@@ -107,8 +107,9 @@ def record_title(info):
     and component line (or its file name, or the synthetic motion's description)."""
     rec = info.get("record")
     if rec:
-        what = ", ".join(str(rec[k]) for k in ("event", "date", "station", "component")
-                         if rec.get(k))
+        parts = [str(rec[k]) for k in ("event", "date", "station", "component") if rec.get(k)]
+        # a PEER line often writes the date into the event ('NORTHRIDGE EQ 01/17/94 1231')
+        what = ", ".join(x for i, x in enumerate(parts) if not any(x in y for y in parts[:i]))
         if what:
             return what
         return str(rec["file"]).replace("\\", "/").rsplit("/", 1)[-1]

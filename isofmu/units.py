@@ -97,16 +97,18 @@ def parse(chk, table):
 
 
 def number(value, digits=DIGITS):
-    """``value`` with ``digits`` significant digits: fixed notation from 1e-3 to 1e5, else
-    scientific (5.9082e+05); 0 as '0', non-finite as '—'."""
+    """``value`` rounded to ``digits`` significant digits, trailing zeros dropped as %g does
+    (3.417, 0.5, 2538): fixed notation from 1e-3 to 1e5, else scientific (5.9082e+05); 0 as
+    '0', non-finite as '—'."""
     if value is None or not math.isfinite(value):
         return "—"
     if value == 0:
         return "0"
-    e = math.floor(math.log10(abs(value)))
+    e = math.floor(math.log10(abs(float(f"{value:.{digits - 1}e}"))))  # after rounding
     if -3 <= e < 5:
-        return f"{value:.{max(digits - 1 - e, 0)}f}"
-    return f"{value:.{digits - 1}e}"
+        text = f"{value:.{max(digits - 1 - e, 0)}f}"
+        return text.rstrip("0").rstrip(".") if "." in text else text
+    return f"{value:.{digits}g}"
 
 
 #: what an output's last word means for a person: the FMU's displacements and velocities are

@@ -229,7 +229,7 @@ def test_a_record_path_with_a_tilde(tmp_path, monkeypatch):
 # -- 6. record metadata in summary.json and on the plot ------------------------------------
 
 def test_record_metadata_in_summary_and_plot_title(tmp_path, fmu_path):
-    from isofmu.time_history import ground_motion_title
+    from isofmu.figures import pga_text, record_title
     scenario = write(tmp_path, f'[ground_motion]\nrecord = "{ARLETA}"\nscale_to_pga = "0.5 g"\n')
     code, err = cli_run(scenario, tmp_path / "out", fmu_path)
     assert code == 0 and err == "", err
@@ -243,10 +243,9 @@ def test_record_metadata_in_summary_and_plot_title(tmp_path, fmu_path):
     assert rec["pga_m_s2"] == pytest.approx(0.3085 * 9.80665, rel=1e-12)
     assert rec["pga_g"] == pytest.approx(0.3085) and rec["pga_time_s"] == pytest.approx(0.04)
     assert info["pga_m_s2"] == pytest.approx(0.5 * 9.80665) and info["pga_time_s"] == 0.04
-    title = ground_motion_title(info)
-    for text in ("NORTHRIDGE EQ 01/17/94 1231", "ARLETA", "360", "arleta_360_crcrlf.at2",
-                 "dt 0.02 s", "NPTS 10", "PGA 3.025 m/s2 (0.3085 g) at 0.04 s"):
-        assert text in title, title
+    # the ground-motion figure's title: the record's event/station line, the PGA as run
+    assert record_title(info) == "NORTHRIDGE EQ 01/17/94 1231, ARLETA, 360 (CDMG STATION 24087)"
+    assert pga_text(info) == "PGA 4.9033 m/s² (0.5 g) at 0.04 s"
 
 
 # -- 9. a shifted time column is said on stderr --------------------------------------------
