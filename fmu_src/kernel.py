@@ -25,10 +25,17 @@ The fixed-base variant (eq. 22.14) keeps the six-entry state with x_b = v_b = 0 
 
 import math
 
-from .structure_interface import DEFAULTS, EXACT, INTEGRATORS, MASSES, NEWMARK, OUTPUT_NAMES, PHYSICAL
+from .structure_interface import (DEFAULTS, EXACT, INTEGRATORS, MASSES, NEWMARK, OUTPUT_NAMES,
+                                  PHYSICAL, RUNNING_PEAKS)
 
 N_OUTPUTS = len(OUTPUT_NAMES)
 N_STATE = 6
+#: the outputs in the table's three blocks: the state z, the rows y = Y z + D a_g of
+#: ``output_rows`` (in that order), the running peaks (``make_stepper`` tracks them in that order)
+STATE_NAMES = OUTPUT_NAMES[:N_STATE]
+PEAK_NAMES = tuple(RUNNING_PEAKS.values())
+ROW_NAMES = OUTPUT_NAMES[N_STATE:N_OUTPUTS - len(PEAK_NAMES)]
+FIRST_PEAK = N_STATE + len(ROW_NAMES)
 
 
 class ParameterError(ValueError):
@@ -299,9 +306,16 @@ def newmark_map(p, h):
 
 
 def output_rows(p):
-    """Rows y = Y z + D a_g for accelerations (e, s, b), base shear and bearing force, with a_g
-    the ground acceleration at the same instant (it enters the fixed-base base acceleration
-    only)."""
+    """Rows y = Y z + D a_g of the outputs ROW_NAMES, with a_g the ground acceleration at the
+    same instant (it enters the fixed-base base acceleration only):
+
+    * absolute accelerations (e, s, b) -(M^-1 (C v + K x)) (eq. 22.11);
+    * base shear V = k_s (x_s - x_b) + c_s (v_s - v_b) and bearing force k_b x_b + c_b v_b;
+    * storey drift x_s - x_b and equipment deformation x_e - x_s, the relative displacements
+      across the structure's and the mounting's springs (the base shear is k_s and c_s times the
+      drift's displacement and velocity; -m_e a_e = k_e and c_e times the deformation's).
+
+    A fixed base (eq. 22.14) has x_b = v_b = 0: its base columns are 0, the bearing row too."""
     m, k, c = matrices(p)
     n = len(m)
     rows = []
@@ -312,14 +326,16 @@ def output_rows(p):
                 row[j] = -k[i][j] / m[i]
                 row[3 + j] = -c[i][j] / m[i]
         rows.append(row)
+    fb = bool(p["fixed_base"])
+    drift = [0.0, 1.0, 0.0 if fb else -1.0]           # x_s - x_b
+    deformation = [1.0, -1.0, 0.0]                    # x_e - x_s
     k_s, c_s = p["structure.stiffness"], p["structure.damping"]
-    shear = [0.0, k_s, -k_s, 0.0, c_s, -c_s]
-    bearing = [0.0, 0.0, p["bearing.stiffness"], 0.0, 0.0, p["bearing.damping"]]
-    if p["fixed_base"]:
-        shear[2] = shear[5] = 0.0
-        bearing = [0.0] * N_STATE
-    rows += [shear, bearing]
-    direct = [0.0, 0.0, 1.0 if p["fixed_base"] else 0.0, 0.0, 0.0]
+    shear = [k_s * d for d in drift] + [c_s * d for d in drift]
+    bearing = [0.0] * N_STATE if fb else \
+        [0.0, 0.0, p["bearing.stiffness"], 0.0, 0.0, p["bearing.damping"]]
+    rows += [shear, bearing, drift + [0.0] * 3, deformation + [0.0] * 3]
+    direct = [0.0] * len(rows)
+    direct[2] = 1.0 if fb else 0.0
     return rows, direct
 
 
@@ -339,9 +355,10 @@ def make_stepper(phi, ga, gr, rows, direct, substeps, h):
     or False without writing anything when an output is not finite (NaN or +-inf).
 
     buf[off:off+6] is the state (x_e, x_s, x_b, v_e, v_s, v_b); the step writes all outputs,
-    updating the running peaks at every substep (whose loads follow the line). Coefficients
-    live in closure cells so the hot path does no indexing, no loops over matrices and no work
-    that depends only on h.
+    updating the running peaks (PEAK_NAMES: |a_e|, |a_s|, |a_b|, |x_b|, |drift|,
+    |deformation|) at every substep (whose loads follow the line). Coefficients live in closure
+    cells so the hot path does no indexing, no loops over matrices and no work that depends
+    only on h.
     """
     (p00, p01, p02, p03, p04, p05), (p10, p11, p12, p13, p14, p15), \
         (p20, p21, p22, p23, p24, p25), (p30, p31, p32, p33, p34, p35), \
@@ -349,15 +366,22 @@ def make_stepper(phi, ga, gr, rows, direct, substeps, h):
     g0, g1, g2, g3, g4, g5 = ga
     q0, q1, q2, q3, q4, q5 = gr
     (e0, e1, e2, e3, e4, e5), (s0, s1, s2, s3, s4, s5), (b0, b1, b2, b3, b4, b5), \
-        (v0, v1, v2, v3, v4, v5), (f0, f1, f2, f3, f4, f5) = rows
+        (v0, v1, v2, v3, v4, v5), (f0, f1, f2, f3, f4, f5), (d0, d1, d2, d3, d4, d5), \
+        (m0, m1, m2, m3, m4, m5) = rows
+    # eq. 22.11's chain couples neighbours only, so these coefficients are 0 for every parameter
+    # set (and the base columns are 0 for a fixed base): the hot path skips them, which pays for
+    # the drift and deformation rows. Rows with other non-zeros are refused, not mis-evaluated.
+    if any((e2, e5, b0, b3, v0, v3, f0, f1, f3, f4, d0, d3, d4, d5, m2, m3, m4, m5)):
+        raise RuntimeError("make_stepper: an output row has a non-zero coefficient outside "
+                           "eq. 22.11's neighbour pattern; extend the stepper")
     db = direct[2]
     # the time of each substep's end within the step (the last one is h itself)
     ends = tuple(h * (j + 1) / substeps for j in range(substeps - 1)) + (h,)
-    end = N_OUTPUTS
+    first_peak, end = FIRST_PEAK, N_OUTPUTS
 
     def step(buf, off, ag, r):
         xe, xs, xb, ve, vs, vb = buf[off:off + 6]
-        pe, ps, pb, pd = buf[off + 11:off + end]
+        pe, ps, pb, px, pd, pm = buf[off + first_peak:off + end]
         a = ag  # the ground acceleration at the substep's start
         for tau in ends:
             xe, xs, xb, ve, vs, vb = (
@@ -368,24 +392,30 @@ def make_stepper(phi, ga, gr, rows, direct, substeps, h):
                 p40 * xe + p41 * xs + p42 * xb + p43 * ve + p44 * vs + p45 * vb + g4 * a + q4 * r,
                 p50 * xe + p51 * xs + p52 * xb + p53 * ve + p54 * vs + p55 * vb + g5 * a + q5 * r)
             a = ag + r * tau  # ... and at its end
-            ae = e0 * xe + e1 * xs + e2 * xb + e3 * ve + e4 * vs + e5 * vb
+            ae = e0 * xe + e1 * xs + e3 * ve + e4 * vs
             as_ = s0 * xe + s1 * xs + s2 * xb + s3 * ve + s4 * vs + s5 * vb
-            ab = b0 * xe + b1 * xs + b2 * xb + b3 * ve + b4 * vs + b5 * vb + db * a
+            ab = b1 * xs + b2 * xb + b4 * vs + b5 * vb + db * a
+            drift = d1 * xs + d2 * xb
+            deform = m0 * xe + m1 * xs
             if ae > pe or -ae > pe:
                 pe = ae if ae > 0.0 else -ae
             if as_ > ps or -as_ > ps:
                 ps = as_ if as_ > 0.0 else -as_
             if ab > pb or -ab > pb:
                 pb = ab if ab > 0.0 else -ab
-            if xb > pd or -xb > pd:
-                pd = xb if xb > 0.0 else -xb
-        shear = v0 * xe + v1 * xs + v2 * xb + v3 * ve + v4 * vs + v5 * vb
-        bearing = f0 * xe + f1 * xs + f2 * xb + f3 * ve + f4 * vs + f5 * vb
-        x = xe + xs + xb + ve + vs + vb + ae + as_ + ab + shear + bearing
-        if x - x != 0.0:  # an output is NaN or +-inf (the peaks follow them): nothing written
-            return False
-        buf[off:off + end] = (xe, xs, xb, ve, vs, vb, ae, as_, ab, shear, bearing,
-                              pe, ps, pb, pd)
+            if xb > px or -xb > px:
+                px = xb if xb > 0.0 else -xb
+            if drift > pd or -drift > pd:
+                pd = drift if drift > 0.0 else -drift
+            if deform > pm or -deform > pm:
+                pm = deform if deform > 0.0 else -deform
+        shear = v1 * xs + v2 * xb + v4 * vs + v5 * vb
+        bearing = f2 * xb + f5 * vb
+        x = xe + xs + xb + ve + vs + vb + ae + as_ + ab + shear + bearing + drift + deform
+        if x - x != 0.0:  # an output is NaN or +-inf (the others and the peaks follow them):
+            return False  # nothing written
+        buf[off:off + end] = (xe, xs, xb, ve, vs, vb, ae, as_, ab, shear, bearing, drift,
+                              deform, pe, ps, pb, px, pd, pm)
         return True
 
     return step

@@ -92,6 +92,12 @@ VARIABLES = (
     output("bearing.force", *_FORCE,
            "F_b = k_b x_b + c_b v_b: force of the bearings into the foundation (0 if fixed "
            "base)"),
+    output("structure.drift", *_LENGTH,
+           "x_s - x_b: storey drift, the superstructure's deformation over the base mat (fixed "
+           "base: x_s)"),
+    output("equipment.deformation", *_LENGTH,
+           "x_e - x_s: stretch of the equipment mounting (what its anchors carry: "
+           "k_e (x_e - x_s) + c_e (v_e - v_s) = -m_e a_e, eq. 22.11 row 1)"),
     output("equipment.peak_acceleration", *_ACCELERATION,
            "max |a_e| over every communication point and internal substep so far"),
     output("structure.peak_acceleration", *_ACCELERATION,
@@ -100,6 +106,10 @@ VARIABLES = (
            "max |a_b| over every communication point and internal substep so far"),
     output("base.peak_displacement", *_LENGTH,
            "max |x_b| over every communication point and internal substep so far"),
+    output("structure.peak_drift", *_LENGTH,
+           "max |x_s - x_b| over every communication point and internal substep so far"),
+    output("equipment.peak_deformation", *_LENGTH,
+           "max |x_e - x_s| over every communication point and internal substep so far"),
     # -- calculated parameters, in the order kernel.calculated_parameters returns them ----------
     calculated("natural_frequency[1]", *_FREQUENCY, "omega_1: lowest undamped natural "
                "frequency, K phi = omega^2 M phi (eq. 22.12)", _MASS_STIFFNESS + ("fixed_base",),

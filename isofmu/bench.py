@@ -107,7 +107,7 @@ def runner_costs(fmu, a, repeat):
 def kernel_costs(fmu, a, repeat):
     """The slave's do_step called directly, and the bare stepper closure (µs per step)."""
     import fmpy
-    from .fmu.structure_interface import VARIABLES
+    from .fmu.structure_interface import OUTPUT_NAMES, VARIABLES
     from .fmu.variables import value_reference
     resources = Path(fmpy.extract(str(fmu))) / "resources"
     entry = (resources / "slavemodule.txt").read_text().strip()
@@ -134,7 +134,7 @@ for _ in range({repeat}):
         m.set_real(vrs, [u, r[i]])
         m.do_step(i * 0.02, 0.02)
     best_line = min(best_line, time.perf_counter() - t0)
-    step, buf = m._kernel.step, [0.0] * 15
+    step, buf = m._kernel.step, [0.0] * {len(OUTPUT_NAMES)}
     t0 = time.perf_counter()
     for u in a:
         step(buf, 0, u, 0.0)
@@ -154,7 +154,7 @@ def numpy_loop_cost(a, repeat):
 
     def loop():
         z = np.zeros(6)
-        y = np.empty((len(a), 5))
+        y = np.empty((len(a), len(rows)))
         for i, u in enumerate(a):
             z = phi @ z + gam * u
             y[i] = rows @ z

@@ -155,7 +155,7 @@ def reference_response(params, accel, h, outputs=REFERENCE_OUTPUTS):
         i = index.get(name)
         if i is None or i >= kernel.N_STATE + len(rows):
             raise ValueError(f"{name!r} is not an output the reference can compute "
-                             "(state, accelerations, base shear, bearing force)")
+                             "(the state and the rows of kernel.output_rows, not the running peaks)")
         picks.append(i)
 
     def sample(z, ag):

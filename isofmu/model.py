@@ -83,11 +83,10 @@ def output_response(p, omega):
     m, k, c = matrices(p)
     n = len(m)
     x = np.linalg.solve(k - omega**2 * m + 1j * omega * c, -m @ np.ones(n))
-    z = np.zeros(6, dtype=complex)
+    z = np.zeros(kernel.N_STATE, dtype=complex)
     z[:n], z[3:3 + n] = x, 1j * omega * x
     rows, direct = kernel.output_rows(p)
-    names = interface.OUTPUT_NAMES
-    out = {name: z[i] for i, name in enumerate(names[:6])}
-    for name, row, d in zip(names[6:11], rows, direct):
+    out = dict(zip(kernel.STATE_NAMES, z))
+    for name, row, d in zip(kernel.ROW_NAMES, rows, direct, strict=True):
         out[name] = np.dot(row, z) + d
     return out

@@ -423,7 +423,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     model_step(&inst->model, r + VR_FIRST_OUTPUT, u, slope);
     /* every output but the peaks (which follow them), summed in the Python kernel's order: a
      * non-finite acceleration or force discards the step as a non-finite state does */
-    for (d = 0.0, j = VR_FIRST_OUTPUT; j < VR_EQUIPMENT_PEAK_ACCELERATION; j++) d += r[j];
+    for (d = 0.0, j = VR_FIRST_OUTPUT; j < VR_FIRST_OUTPUT + MODEL_FIRST_PEAK; j++) d += r[j];
     if (!isfinite(d)) {  /* keep the state of before the step */
         memcpy(r + VR_FIRST_OUTPUT, before, sizeof before);
         model_repr_double(u, text, sizeof text);

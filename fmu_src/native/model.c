@@ -407,6 +407,10 @@ void model_init(Model *md, const double *r, const int *i) {
         md->rows[4][2] = r[VR_BEARING_STIFFNESS];  /* bearing force k_b x_b + c_b v_b */
         md->rows[4][5] = r[VR_BEARING_DAMPING];
     }
+    md->rows[5][1] = 1.0;  /* storey drift x_s - x_b (fixed base: x_s) */
+    if (n == 3) md->rows[5][2] = -1.0;
+    md->rows[6][0] = 1.0;  /* equipment deformation x_e - x_s */
+    md->rows[6][1] = -1.0;
     md->direct_b = n == 3 ? 0.0 : 1.0;  /* a fixed base moves with the ground */
     md->h = NAN;
 }
@@ -460,12 +464,17 @@ const char *model_select(Model *md, double h, char *why, size_t size) {
     return NULL;
 }
 
+/* the running peaks' outputs, as offsets into out[] (state entries or rows) */
+static const int PEAK_SOURCES[MODEL_N_PEAKS] = PEAK_SOURCE_VRS;
+
 void model_step(const Model *md, double *out, double ag, double r) {
     const StepMap *mp = &md->current;
-    double z[MODEL_N_STATE], zn[MODEL_N_STATE], a = ag, acc[3], peak[4];
+    /* y: the state, then the rows, as out[] holds them */
+    double y[MODEL_FIRST_PEAK], zn[MODEL_N_STATE], a = ag, peak[MODEL_N_PEAKS];
+    double *z = y, *row = y + MODEL_N_STATE;
     int j, p, q;
-    memcpy(z, out, sizeof z);
-    memcpy(peak, out + 11, sizeof peak);
+    memcpy(z, out, MODEL_N_STATE * sizeof *z);
+    memcpy(peak, out + MODEL_FIRST_PEAK, sizeof peak);
     for (j = 1; j <= md->substeps; j++) {
         /* the substep's end within the step; the last one is h itself */
         double tau = j == md->substeps ? md->h : md->h * j / md->substeps;
@@ -474,23 +483,19 @@ void model_step(const Model *md, double *out, double ag, double r) {
             for (q = 0; q < MODEL_N_STATE; q++) sum += mp->phi[p][q] * z[q];
             zn[p] = sum + mp->ga[p] * a + mp->gr[p] * r;
         }
-        memcpy(z, zn, sizeof z);
+        memcpy(z, zn, sizeof zn);
         a = ag + r * tau;  /* the ground acceleration at the substep's end */
-        for (p = 0; p < 3; p++) {
+        for (p = 0; p < MODEL_N_ROWS; p++) {
             double sum = 0.0;
             for (q = 0; q < MODEL_N_STATE; q++) sum += md->rows[p][q] * z[q];
-            acc[p] = sum;
+            row[p] = sum;
         }
-        acc[2] += md->direct_b * a;
-        for (p = 0; p < 3; p++) if (fabs(acc[p]) > peak[p]) peak[p] = fabs(acc[p]);
-        if (fabs(z[2]) > peak[3]) peak[3] = fabs(z[2]);
+        row[2] += md->direct_b * a;
+        for (p = 0; p < MODEL_N_PEAKS; p++) {
+            double v = fabs(y[PEAK_SOURCES[p] - VR_FIRST_OUTPUT]);
+            if (v > peak[p]) peak[p] = v;
+        }
     }
-    memcpy(out, z, sizeof z);
-    memcpy(out + 6, acc, sizeof acc);
-    for (p = 3; p < 5; p++) {
-        double sum = 0.0;
-        for (q = 0; q < MODEL_N_STATE; q++) sum += md->rows[p][q] * z[q];
-        out[6 + p] = sum;
-    }
-    memcpy(out + 11, peak, sizeof peak);
+    memcpy(out, y, sizeof y);
+    memcpy(out + MODEL_FIRST_PEAK, peak, sizeof peak);
 }

@@ -17,6 +17,12 @@
 
 #define MODEL_N_STATE 6
 #define MODEL_N_OUTPUTS (VR_LAST_OUTPUT - VR_FIRST_OUTPUT + 1)
+/* the outputs in the table's three blocks (as the Python kernel's STATE_NAMES, ROW_NAMES,
+ * PEAK_NAMES): the state, the rows y = Y z + D a_g, the running peaks (the last outputs; the
+ * output each one follows is PEAK_SOURCE_VRS of interface.h) */
+#define MODEL_N_PEAKS N_PEAK_SOURCE_VRS
+#define MODEL_FIRST_PEAK (MODEL_N_OUTPUTS - MODEL_N_PEAKS)
+#define MODEL_N_ROWS (MODEL_FIRST_PEAK - MODEL_N_STATE)
 #define MODEL_CACHE 8
 #define MODEL_RTOL_STEP 1e-9
 #define MODEL_EXACT 1
@@ -32,7 +38,9 @@ typedef struct {
     double m[3], k[3][3], c[3][3];  /* eq. 22.11 (2 DoF used for a fixed base, eq. 22.14) */
     int n_dof, integrator, substeps;
     double gamma, beta;
-    double rows[5][MODEL_N_STATE];  /* absolute accelerations e, s, b; base shear; bearing */
+    /* absolute accelerations e, s, b; base shear; bearing force; storey drift; equipment
+     * deformation (the kernel's output_rows) */
+    double rows[MODEL_N_ROWS][MODEL_N_STATE];
     double direct_b;                /* a_g's weight in the base acceleration (fixed base) */
     struct { double h; StepMap map; } cache[MODEL_CACHE];
     int n_cache;
@@ -55,7 +63,8 @@ void model_init(Model *model, const double *r, const int *i);
 const char *model_select(Model *model, double h, char *why, size_t size);
 
 /* One communication step of the current size on the outputs out[0 .. MODEL_N_OUTPUTS): the
- * state (x_e, x_s, x_b, v_e, v_s, v_b) first, then accelerations, forces, running peaks. */
+ * state (x_e, x_s, x_b, v_e, v_s, v_b) first, then the rows (accelerations, forces, drift,
+ * deformation), then the running peaks. */
 void model_step(const Model *model, double *out, double ag, double r);
 
 /* The maps of one (sub)step of length h (0 on success, 1 if not finite). */

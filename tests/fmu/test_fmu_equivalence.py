@@ -18,6 +18,7 @@ from helpers import fmu_path_of_any as fmu_path, unzipped_of_any as unzipped  # 
 
 
 ACCELS = ["equipment.acceleration", "structure.acceleration", "base.acceleration"]
+RELATIVE = ["structure.drift", "equipment.deformation"]
 STATE = ["equipment.displacement", "structure.displacement", "base.displacement",
          "equipment.velocity", "structure.velocity", "base.velocity"]
 
@@ -85,11 +86,14 @@ def test_harmonic_steady_state_matches_damped_frequency_response(fmu_path, omega
     substeps = 4 if integrator == 2 else 1  # Newmark's period error needs omega h_sub ~ 0.025
     duration = 150.0                      # slowest mode decays as exp(-0.0586 t): 1.5e-4 left
     t = np.arange(0.0, duration + h / 2, h)
-    res = simulate(fmu_path, t, np.sin(omega * t), h, outputs=ACCELS, integrator=integrator,
-                   substeps=substeps)
+    res = simulate(fmu_path, t, np.sin(omega * t), h, outputs=ACCELS + RELATIVE,
+                   integrator=integrator, substeps=substeps)
     window = res["time"] >= duration - max(5.0, 20 * 2 * math.pi / omega)
-    ref = damped_transmissibility(omega)
-    for name, expected in zip(ACCELS, ref):
+    # the damped FRF of eq. 22.11: (K - w^2 M + i w C) X = -M r per unit ground acceleration
+    M, K, C = mck()
+    x = np.linalg.solve(K - omega**2 * M + 1j * omega * C, -M @ np.ones(3))
+    ref = list(damped_transmissibility(omega)) + [abs(x[1] - x[2]), abs(x[0] - x[1])]
+    for name, expected in zip(ACCELS + RELATIVE, ref):
         got = fitted_amplitude(res["time"][window], res[name][window], omega)
         assert got == pytest.approx(expected, rel=5e-3), (name, got, expected)
 
@@ -128,10 +132,23 @@ def test_el_centro_exact_integrator_equals_scipy_expm(fmu_path, elcentro, fixed_
         assert np.all(res["base.displacement"] == 0.0) and np.all(res["bearing.force"] == 0.0)
         # the base moves with the ground: the value held over the step just completed
         assert np.allclose(res["base.acceleration"][1:], a[:-1], rtol=0, atol=1e-12)
+    # storey drift and equipment deformation: the relative displacements of scipy's state
+    for name, ref in (("structure.drift", x[:, 1] - x_b), ("equipment.deformation",
+                                                           x[:, 0] - x[:, 1])):
+        err = np.max(np.abs(res[name] - ref))
+        assert err <= 1e-9 * np.max(np.abs(ref)), (name, err, np.max(np.abs(ref)))
+    # ... and the equilibrium of the equipment mass (eq. 22.11, row 1): the mounting's spring
+    # and dashpot force, k_e (x_e - x_s) + c_e (v_e - v_s), is the inertia force -m_e a_e
+    mounting = (TABLE_22_2["equipment.stiffness"] * res["equipment.deformation"]
+                + TABLE_22_2["equipment.damping"] * (res["equipment.velocity"]
+                                                     - res["structure.velocity"]))
+    inertia = -TABLE_22_2["equipment.mass"] * res["equipment.acceleration"]
+    assert np.max(np.abs(mounting - inertia)) <= 1e-9 * np.max(np.abs(inertia))
     # running peaks are the running maxima of the sampled outputs (one sample per step)
-    for name in ("equipment", "structure", "base"):
-        running = np.maximum.accumulate(np.abs(res[f"{name}.acceleration"]))
-        assert np.allclose(res[f"{name}.peak_acceleration"], running, rtol=1e-12, atol=0)
+    for name in ("equipment.acceleration", "structure.acceleration", "base.acceleration",
+                 "base.displacement", "structure.drift", "equipment.deformation"):
+        running = np.maximum.accumulate(np.abs(res[name]))
+        assert np.allclose(res[name.replace(".", ".peak_")], running, rtol=1e-12, atol=0), name
 
 
 @pytest.mark.parametrize("substeps", [1, 3])
@@ -141,6 +158,9 @@ def test_el_centro_newmark_equals_textbook_loop(fmu_path, elcentro, substeps):
     M, K, C = mck()
     x, v, acc = newmark_held_response(M, K, C, a[:-1], 0.02, substeps=substeps)
     compare(res, x, v, acc)
+    for name, ref in (("structure.drift", x[:, 1] - x[:, 2]),
+                      ("equipment.deformation", x[:, 0] - x[:, 1])):
+        assert np.max(np.abs(res[name] - ref)) <= 1e-9 * np.max(np.abs(ref)), name
 
 
 def test_el_centro_peaks_include_internal_substeps(fmu_path, elcentro):
@@ -152,6 +172,10 @@ def test_el_centro_peaks_include_internal_substeps(fmu_path, elcentro):
     assert math.isclose(res["structure.peak_acceleration"][-1], np.max(np.abs(acc[:, 1])),
                         rel_tol=1e-9)
     assert res["structure.peak_acceleration"][-1] >= np.max(np.abs(res["structure.acceleration"]))
+    x, _, _ = zoh_response(M, K, C, np.repeat(a[:-1], 8), 0.02 / 8)
+    for name, ref in (("structure.peak_drift", x[:, 1] - x[:, 2]),
+                      ("equipment.peak_deformation", x[:, 0] - x[:, 1])):
+        assert math.isclose(res[name][-1], np.max(np.abs(ref)), rel_tol=1e-9), name
 
 
 @pytest.mark.parametrize("integrator", [1, 2])

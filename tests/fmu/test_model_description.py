@@ -75,7 +75,11 @@ def test_interface_names_units_and_causalities(md):
         "structure.acceleration": ("output", "continuous", "m/s2"),
         "structure.base_shear": ("output", "continuous", "N"),
         "bearing.force": ("output", "continuous", "N"),
+        "structure.drift": ("output", "continuous", "m"),
+        "equipment.deformation": ("output", "continuous", "m"),
         "base.peak_displacement": ("output", "continuous", "m"),
+        "structure.peak_drift": ("output", "continuous", "m"),
+        "equipment.peak_deformation": ("output", "continuous", "m"),
         "natural_frequency[3]": ("calculatedParameter", "fixed", "rad/s"),
         "critical_frequency_ratio": ("calculatedParameter", "fixed", "1"),
     }
@@ -87,7 +91,17 @@ def test_interface_names_units_and_causalities(md):
     assert svs["integrator"].find("Integer").get("start") == "1"
     assert svs["substeps"].find("Integer").get("start") == "1"
     outputs = [n for n, s in svs.items() if s.get("causality") == "output"]
-    assert len(outputs) == 15 and outputs == list(OUTPUT_NAMES)  # every output, in order
+    # every output, in order: the state, accelerations, forces, drift and deformation, then
+    # the running peaks (the order the kernels write them)
+    assert outputs == [f"{body}.{q}" for q in ("displacement", "velocity", "acceleration")
+                       for body in ("equipment", "structure", "base")] + [
+        "structure.base_shear", "bearing.force", "structure.drift", "equipment.deformation",
+        "equipment.peak_acceleration", "structure.peak_acceleration", "base.peak_acceleration",
+        "base.peak_displacement", "structure.peak_drift", "equipment.peak_deformation"]
+    assert outputs == list(OUTPUT_NAMES)
+    for name in ("structure.drift", "equipment.deformation", "structure.peak_drift",
+                 "equipment.peak_deformation"):
+        assert svs[name].find("Real").get("declaredType") == "Length", name
 
 
 def test_model_structure_is_complete_and_outputs_have_no_direct_feedthrough(md):

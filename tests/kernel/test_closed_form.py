@@ -108,3 +108,39 @@ def test_design_guideline_eq_22_26():
 
 def test_isolation_frequency_estimate_eq_22_13():
     assert round(cf.isolation_frequency_estimate(P), 2) == 2.51
+
+
+UNDAMPED = model.parameters(dict(P, **{"equipment.damping": 0.0, "structure.damping": 0.0,
+                                       "bearing.damping": 0.0}))
+
+
+def test_drift_and_deformation_amplitudes_follow_eq_22_20_and_22_21():
+    """model.output_response's drift x_s - x_b and deformation x_e - x_s (the FMU's output
+    rows) against the Handbook's closed forms: for harmonic motion the relative displacement
+    per unit ground acceleration is (a_i - a_g)/(-w^2), so drift = (a_s - a_b)/(-w^2) and
+    deformation = (a_e - a_s)/(-w^2) with a_i/a_g of eq. 22.20 (isolated) and eq. 22.21
+    (rigid bearings: the fixed base, a_b = a_g)."""
+    w_e = math.sqrt(P["equipment.stiffness"] / P["equipment.mass"])
+    for fixed_base, forms in ((False, cf.harmonic_accelerations),
+                              (True, cf.rigid_bearing_accelerations)):
+        p = dict(UNDAMPED, fixed_base=fixed_base)
+        singular = list(model.natural_frequencies(p)) + [w_e]
+        for w in grid_avoiding(P, singular):
+            a_e, a_s, a_b = forms(P, w)
+            got = model.output_response(p, w)
+            for name, ref in (("structure.drift", (a_s - a_b) / -w**2),
+                              ("equipment.deformation", (a_e - a_s) / -w**2)):
+                assert got[name].real == pytest.approx(ref, rel=1e-7, abs=1e-14), (name, w)
+                assert abs(got[name].imag) <= 1e-12 * abs(ref) + 1e-300, (name, w)
+
+
+def test_drift_and_deformation_at_the_equipment_frequency_eq_22_22():
+    """f_e = 1 (eq. 22.22): a_s = 0, so the deformation is the equipment's whole motion,
+    -a_e/w_e^2, and the drift is a_b/w_e^2 (the base moving under a still structure)."""
+    for k_e in (P["equipment.stiffness"], 2.0e6, 3.0e5):
+        p = dict(UNDAMPED, **{"equipment.stiffness": k_e})
+        w_e = math.sqrt(k_e / p["equipment.mass"])
+        a_e, a_s, a_b = cf.equipment_frequency_excitation(p)
+        got = model.output_response(p, w_e)
+        assert got["equipment.deformation"].real == pytest.approx(-a_e / w_e**2, rel=1e-8)
+        assert got["structure.drift"].real == pytest.approx(a_b / w_e**2, rel=1e-8)

@@ -73,28 +73,97 @@ def test_newmark_map_matches_textbook_loop(gamma, beta):
     assert np.max(np.abs(z - ref)) <= 1e-9 * np.max(np.abs(ref))
 
 
-def test_stepper_writes_outputs_and_peaks():
-    """The closure stepper equals the matrix form and tracks peaks of every substep."""
-    p = params(substeps=4)
+@pytest.mark.parametrize("fixed_base", [False, True])
+def test_stepper_writes_outputs_and_peaks(fixed_base):
+    """The closure stepper equals scipy's expm response and tracks the peaks of every substep;
+    the drift and deformation are the relative displacements of scipy's state."""
+    p = params(substeps=4, fixed_base=fixed_base)
     k = kernel.Kernel(p)
     step = k.stepper(0.02)
     buf = [0.0] * kernel.N_OUTPUTS
-    M, K, C = mck()
+    M, K, C = mck(fixed_base=fixed_base)
     accel = np.cos(np.arange(50) * 0.2) * 3.0
     x, v, a = zoh_response(M, K, C, np.repeat(accel, 4), 0.005)  # the substeps, exactly
     for u in accel:
         step(buf, 0, float(u), 0.0)
+    out = dict(zip(interface.OUTPUT_NAMES, buf, strict=True))
+    n = len(M)
+    x_b = x[:, 2] if n == 3 else np.zeros(len(x))
+    v_b = v[:, 2] if n == 3 else np.zeros(len(v))
     scale = np.max(np.abs(a))
-    assert np.allclose(buf[6:9], a[-1], atol=1e-9 * scale, rtol=0)
-    assert np.allclose(buf[11:14], np.max(np.abs(a), axis=0), atol=1e-9 * scale, rtol=0)
-    assert math.isclose(buf[14], np.max(np.abs(x[:, 2])), rel_tol=1e-9)
+    bodies = ("equipment", "structure", "base")[:n]
+    for i, body in enumerate(bodies):
+        assert math.isclose(out[f"{body}.acceleration"], a[-1, i], abs_tol=1e-9 * scale)
+        assert math.isclose(out[f"{body}.peak_acceleration"], np.max(np.abs(a[:, i])),
+                            abs_tol=1e-9 * scale)
+    drift, deformation = x[:, 1] - x_b, x[:, 0] - x[:, 1]
+    for name, ref in (("base.displacement", x_b), ("structure.drift", drift),
+                      ("equipment.deformation", deformation)):
+        peak = np.max(np.abs(ref))
+        assert math.isclose(out[name], ref[-1], abs_tol=1e-9 * max(peak, 1e-300)), name
+        assert math.isclose(out[name.replace(".", ".peak_")], peak, rel_tol=1e-9), name
+    if fixed_base:
+        assert out["base.displacement"] == out["base.peak_displacement"] == 0.0
+        assert out["structure.drift"] == out["structure.displacement"]  # x_b = 0
     # base shear and bearing force: spring + dashpot forces, and the inertia identities
-    shear = K[1, 1] - K[0, 0]  # k_s
-    assert math.isclose(buf[9], shear * (x[-1, 1] - x[-1, 2]) + TABLE_22_2["structure.damping"]
-                        * (v[-1, 1] - v[-1, 2]), rel_tol=1e-9)
-    m_e, m_s, m_b = np.diag(M)
-    assert math.isclose(buf[9], -(m_s * buf[7] + m_e * buf[6]), rel_tol=1e-9)
-    assert math.isclose(buf[10], -(m_e * buf[6] + m_s * buf[7] + m_b * buf[8]), rel_tol=1e-9)
+    k_s, c_s = TABLE_22_2["structure.stiffness"], TABLE_22_2["structure.damping"]
+    shear = k_s * drift[-1] + c_s * (v[-1, 1] - v_b[-1])
+    assert math.isclose(out["structure.base_shear"], shear, rel_tol=1e-9)
+    m_e, m_s = M[0, 0], M[1, 1]
+    assert math.isclose(out["structure.base_shear"], -(m_s * out["structure.acceleration"]
+                                                       + m_e * out["equipment.acceleration"]),
+                        rel_tol=1e-9)
+    if not fixed_base:
+        assert math.isclose(out["bearing.force"], -(m_e * out["equipment.acceleration"]
+                                                    + m_s * out["structure.acceleration"]
+                                                    + M[2, 2] * out["base.acceleration"]),
+                            rel_tol=1e-9)
+    else:
+        assert out["bearing.force"] == 0.0
+
+
+def test_output_blocks_state_rows_then_peaks():
+    """The table's outputs are the state, the rows of output_rows, then the running peaks, each
+    following an output written before it (the order both kernels write them)."""
+    names = interface.OUTPUT_NAMES
+    assert kernel.STATE_NAMES == tuple(f"{b}.{q}" for q in ("displacement", "velocity")
+                                       for b in ("equipment", "structure", "base"))
+    rows, direct = kernel.output_rows(params())
+    assert len(rows) == len(direct) == len(kernel.ROW_NAMES)
+    assert names == kernel.STATE_NAMES + kernel.ROW_NAMES + kernel.PEAK_NAMES
+    assert kernel.FIRST_PEAK == names.index("equipment.peak_acceleration")
+    for source, peak in interface.RUNNING_PEAKS.items():
+        assert names.index(source) < kernel.FIRST_PEAK <= names.index(peak)
+    assert {"structure.drift": "structure.peak_drift",
+            "equipment.deformation": "equipment.peak_deformation"}.items() <= \
+        interface.RUNNING_PEAKS.items()
+
+
+@pytest.mark.parametrize("fixed_base", [False, True])
+def test_drift_and_deformation_rows_are_the_relative_displacements(fixed_base):
+    """Y z for random states: drift x_s - x_b (x_s for a fixed base), deformation x_e - x_s,
+    no velocity and no ground-acceleration term (numpy on the state, not the kernel)."""
+    rows, direct = kernel.output_rows(params(fixed_base=fixed_base))
+    y = dict(zip(kernel.ROW_NAMES, zip(rows, direct)))
+    rng = np.random.default_rng(4)
+    for z in rng.normal(size=(20, 6)):
+        if fixed_base:
+            z[2] = z[5] = 0.0
+        (drift, d_drift), (deform, d_deform) = y["structure.drift"], y["equipment.deformation"]
+        assert np.dot(drift, z) == pytest.approx(z[1] - z[2], rel=1e-15, abs=1e-15)
+        assert np.dot(deform, z) == pytest.approx(z[0] - z[1], rel=1e-15, abs=1e-15)
+        assert d_drift == d_deform == 0.0
+
+
+def test_make_stepper_refuses_rows_outside_the_neighbour_pattern():
+    """The stepper skips the coefficients eq. 22.11's chain makes 0; a row with another
+    non-zero (a future output) is refused, not silently mis-evaluated."""
+    p = params()
+    phi, ga, gr = kernel.exact_map(p, 0.02)
+    rows, direct = kernel.output_rows(p)
+    rows[-1] = rows[-1][:5] + [1.0]  # deformation with a velocity term
+    with pytest.raises(RuntimeError, match="neighbour pattern"):
+        kernel.make_stepper(phi, ga, gr, rows, direct, 1, 0.02)
 
 
 def test_step_cache_uses_relative_tolerance():
