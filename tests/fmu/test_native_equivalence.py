@@ -1,5 +1,7 @@
 """The native FMU against the pythonfmu FMU, property-based: every output after every step equal
-to 1e-12 of that output's peak, over random parameter sets around Table 22.2, both integrators
+to 1e-12 of that output's peak (plus 64 ulp of the largest term of its row, for the outputs that
+are small differences of the state: see ``cancelled``), over random parameter sets around
+Table 22.2, both integrators
 (with substeps), isolated and fixed base, zero- and first-order hold (the slope as the
 ground_acceleration_slope input, or for the native FMU through fmi2SetRealInputDerivatives),
 and a step size that changes mid-run.
@@ -17,6 +19,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from helpers import FAST, physical_parameters
+from isofmu.fmu import kernel
+from isofmu.fmu import structure_interface as interface
 from isofmu.fmu.structure_interface import OUTPUT_NAMES
 from isofmu.runner import FmuRunner
 
@@ -71,7 +75,42 @@ def test_native_equals_pythonfmu_to_1e12_of_every_peak(runners, params, integrat
     got = run(native, params, accel, slopes, steps, derivatives=hold == "derivatives")
     peak = np.max(np.abs(ref), axis=0)
     err = np.max(np.abs(got - ref), axis=0)
-    assert np.all(err <= 1e-12 * peak), dict(zip(OUTPUT_NAMES, err / np.where(peak > 0, peak, 1)))
+    tol = 1e-12 * peak + 64 * np.finfo(float).eps * cancelled(params, ref)
+    assert np.all(err <= tol), dict(zip(OUTPUT_NAMES, err / np.where(peak > 0, peak, 1)))
+
+
+def cancelled(params, ref):
+    """Per output, the largest term its row sums, max over time of |Y_j| |z| (the state's own
+    entries for the state): the state agrees to a few ulp, and an output that is a small
+    difference of large terms (the equipment's acceleration and deformation, x_e - x_s of
+    nearly equal x_e and x_s) carries those ulp of the terms, not of itself. A running peak
+    gets its source's. 64 ulp of it is far below 1e-12 of any output that does not cancel."""
+    rows, _ = kernel.output_rows(dict(interface.DEFAULTS, **params))
+    z = np.abs(ref[:, :kernel.N_STATE])
+    gross = dict(zip(kernel.STATE_NAMES, np.max(z, axis=0)))
+    gross.update(zip(kernel.ROW_NAMES, np.max(z @ np.abs(np.array(rows)).T, axis=0)))
+    gross.update({peak: gross[source] for source, peak in interface.RUNNING_PEAKS.items()})
+    return np.array([gross[name] for name in OUTPUT_NAMES])
+
+
+def test_a_stiff_structure_cancels_in_the_equipment_acceleration_and_deformation(runners):
+    """The counterexample hypothesis found for 1e-12 of each peak alone: k_s 3.7 x Table 22.2,
+    m_b 10 x, k_b / 10, no structure damping, 5 steps. The state agrees to 2 ulp; x_e - x_s
+    (2e-6 m of x_e ~ 0.03 m) and the equipment acceleration carry those ulp at 3e-12 and 4e-12
+    of their peaks, within 64 ulp of their terms."""
+    params = {"equipment.damping": 19337.849455470714, "structure.mass": 405697.28546724416,
+              "structure.stiffness": 122350942.72345336, "structure.damping": 0.0,
+              "base.mass": 1e6, "bearing.stiffness": 254600.0, "bearing.damping": 0.0,
+              "substeps": 3}
+    accel = np.random.default_rng(1).normal(size=5) * 3.0
+    steps = [0.09375] + [0.039543623522514594] * 4
+    py, native = runners
+    ref = run(py, params, accel, np.zeros(5), steps)
+    got = run(native, params, accel, np.zeros(5), steps)
+    err = np.max(np.abs(got - ref), axis=0)
+    assert np.all(err[:6] <= 4 * np.spacing(np.max(np.abs(ref[:, :6]), axis=0)))  # the state
+    assert np.all(err <= 1e-12 * np.max(np.abs(ref), axis=0)
+                  + 64 * np.finfo(float).eps * cancelled(params, ref))
 
 
 def test_far_from_table_22_2_the_states_agree_to_ulps_and_accelerations_to_cancellation(
