@@ -6,6 +6,7 @@ value; nothing is run before the whole file has been checked. The schema is docu
 """
 
 import difflib
+import glob
 import math
 import re
 import sys
@@ -23,6 +24,7 @@ from .checker import Checker, ScenarioError, flatten  # noqa: F401 (ScenarioErro
 from .frequency_response import harmonic_steps
 from .model import OUTPUT_UNITS, PEAK_OUTPUTS
 from .records import ACCELERATION_UNITS, G, Record, RecordError, parse_unit, read_record
+from .stats import SUITE_STATISTICS
 
 DEFAULT_SCENARIO = paths.SCENARIOS / "elcentro_isolated_vs_fixed.toml"
 DEFAULT_OUTPUTS = ["equipment.acceleration", "structure.acceleration", "base.acceleration",
@@ -98,6 +100,19 @@ class Scenario:
     sweep: dict = None        # the raw [sweep] table; isofmu.sweep validates it
     input_hold: str = "linear"  # motion.HOLDS: the input's shape over a communication step
     warnings: list = field(default_factory=list)  # one line each, said on stderr by load
+    #: a record suite ([ground_motion] records): one SuiteRecord per file, run by isofmu.suite;
+    #: motion is then None and step, stop_time 0 (each record has its own)
+    suite: list = None
+
+
+@dataclass
+class SuiteRecord:
+    """One record of a suite, read, windowed, scaled and sampled for its own step."""
+    name: str           # the file name (the path as matched if two files share a name)
+    motion: Record
+    info: dict          # as Scenario.motion_info of a single-record scenario
+    step: float
+    stop_time: float
 
 
 # ----------------------------------------------------------------------------------------------
@@ -186,8 +201,14 @@ MOTION_KEYS = {
                    "ramp"},
     "white_noise": {"rms", "duration", "dt", "seed", "envelope"},
     "kanai_tajimi": {"s0", "omega_g", "zeta_g", "duration", "dt", "seed", "envelope"},
+    "suite": {"records", "format", "dt", "units"},
 }
-COMMON_MOTION_KEYS = {"type", "scale", "scale_to_pga", "start", "end", "pad_zeros"}
+COMMON_MOTION_KEYS = {"type", "scale", "scale_to_pga", "scale_to_sa", "start", "end",
+                      "pad_zeros"}
+#: Most records of one suite: more would be a fragility study of its own, beyond what one
+#: scenario file holds in memory comfortably (every record is read before anything runs).
+MAX_RECORDS = 10_000
+SA_KEYS = {"period", "value", "damping"}
 
 
 def search_folders(path):
@@ -262,38 +283,129 @@ def _check_motion(chk, where, rec, when):
                         "supported")
 
 
-def ground_motion(chk, table):
-    """(record, summary info, pad_zeros) of the [ground_motion] table: a record file or a
-    synthetic motion, then the optional time window and scaling."""
-    where = "[ground_motion]"
+def _motion_kind(chk, table, where):
     # every key against all motions' keys first: a typo ('recrod') gets a did-you-mean, not
     # 'missing required key "type"'
     chk.keys(table, where, set().union(*MOTION_KEYS.values()) | COMMON_MOTION_KEYS)
-    if "type" not in table and "record" not in table:
-        raise chk.error(where, 'give "record" (a record file) or "type" (one of '
-                        f'{", ".join(sorted(MOTION_KEYS))})')
-    kind = chk.string(table, where, "type", "record" if "record" in table else None,
-                      choices=set(MOTION_KEYS))
+    if "record" in table and "records" in table:
+        raise chk.error(where, 'give "record" (one file) or "records" (a suite), not both')
+    if "type" not in table and "record" not in table and "records" not in table:
+        raise chk.error(where, 'give "record" (a record file), "records" (a suite: files or '
+                        f'globs) or "type" (one of {", ".join(sorted(MOTION_KEYS))})')
+    default = "record" if "record" in table else "suite" if "records" in table else None
+    kind = chk.string(table, where, "type", default, choices=set(MOTION_KEYS))
     chk.keys(table, where, MOTION_KEYS[kind] | COMMON_MOTION_KEYS)
+    return kind
+
+
+def ground_motion(chk, table, cases=()):
+    """(record, summary info, pad_zeros) of the [ground_motion] table: a record file or a
+    synthetic motion, then the optional time window and scaling (``cases``: for scale_to_sa's
+    period = "isolated")."""
+    where = "[ground_motion]"
+    kind = _motion_kind(chk, table, where)
+    if kind == "suite":
+        raise chk.error(where, "a suite (records = [...]) is run by isofmu.suite")
     if kind == "record":
         rec = _record_motion(chk, table, where)
     else:
         rec = _synthetic_motion(chk, table, where, kind)
+    rec, info = _prepared(chk, table, where, rec, kind, _scaling(chk, table, where, cases))
+    if kind == "harmonic":
+        info["frequency_rad_s"] = float(table["frequency"])
+    return rec, info, info["pad_zeros"]
+
+
+def _prepared(chk, table, where, rec, kind, rule):
+    """The motion windowed and scaled as the table says, and its summary info."""
     _check_motion(chk, where, rec, "")
-    file_info = _record_info(rec) if kind == "record" else None
-    rec = _scaled(chk, table, where, _windowed(chk, table, where, rec))
+    file_info = _record_info(rec) if kind in ("record", "suite") else None
+    rec, spectral = _scaled(chk, where, _windowed(chk, table, where, rec), rule)
     pad = table.get("pad_zeros", False)
     if not isinstance(pad, bool):
-        raise chk.error(f"{where} pad_zeros = {pad!r}", "expected true or false")
-    info = {"type": kind, "source": rec.source, "description": rec.description,
+        raise chk.error(f"[ground_motion] pad_zeros = {pad!r}", "expected true or false")
+    info = {"type": "record" if kind == "suite" else kind, "source": rec.source,
+            "description": rec.description,
             "file_units": rec.units, "scale_factor": rec.scale, "pga_m_s2": rec.pga,
             "pga_time_s": rec.pga_time, "dt_s": rec.dt, "duration_s": rec.duration,
             "samples": len(rec.time), "pad_zeros": pad, "notes": rec.notes}
     if file_info is not None:
         info["record"] = file_info
-    if kind == "harmonic":
-        info["frequency_rad_s"] = float(table["frequency"])
-    return rec, info, pad
+    if spectral is not None:
+        info["scale_to_sa"] = spectral
+    return rec, info
+
+
+def suite_motions(chk, table, cases):
+    """([(name, record, info)], pad_zeros) of a suite's [ground_motion] table: every file the
+    ``records`` list names or its globs match, each read by its own format (or the table's
+    ``format``), windowed and scaled by the table's keys like a single record."""
+    where = "[ground_motion]"
+    _motion_kind(chk, table, where)
+    files = _suite_files(chk, table, where)
+    rule = _scaling(chk, table, where, cases)
+    names = [p.name for p, _ in files]
+    if len(set(names)) < len(names):  # same file name in two folders: the paths tell them apart
+        names = [shown for _, shown in files]
+    motions = []
+    for (path, shown), name in zip(files, names):
+        rec = _read_record_file(chk, table, f"{where} records: {shown!r}", path)
+        rec, info = _prepared(chk, table, f'{where} record "{name}"', rec, "suite", rule)
+        motions.append((name, rec, info))
+    return motions, motions[0][2]["pad_zeros"]
+
+
+def _suite_files(chk, table, where):
+    """[(path, as matched)] of ``records``: each entry a file or a glob (``**`` recursive),
+    relative like ``record`` (the scenario's folder, its parent, the current folder: the first
+    folder in which the entry matches a file), its matches sorted; a file matched twice, an entry
+    that matches no file and more than MAX_RECORDS files are refused."""
+    entries = table["records"]
+    if isinstance(entries, str):
+        entries = [entries]
+    if not isinstance(entries, list) or not entries or \
+            not all(isinstance(e, str) and e.strip() for e in entries):
+        raise chk.error(f"{where} records = {entries!r}", "expected a list of record files or "
+                        'globs, e.g. ["suite/*.AT2", "extra.csv"]')
+    files, seen = [], {}
+    for i, entry in enumerate(entries):
+        at = f"{where} records[{i}] = {entry!r}"
+        if "\0" in entry:
+            raise chk.error(at, "a file name cannot hold a NUL character")
+        matches = _glob(chk.path, entry)
+        if matches is None:
+            folders = ", ".join(str(f) for f in search_folders(chk.path))
+            what = "matches no file" if glob.has_magic(entry) else "no such file"
+            raise chk.error(at, f"{what} in any of the folders searched: {folders}")
+        for path, shown in matches:
+            key = path.resolve()
+            if key in seen:
+                raise chk.error(at, f"{shown} is already in the suite (by {seen[key]!r}); "
+                                "list each record once")
+            seen[key] = entry
+            files.append((path, shown))
+        if len(files) > MAX_RECORDS:
+            raise chk.error(at, f"the suite holds more than {MAX_RECORDS:,} records")
+    return files
+
+
+def _glob(scenario_path, entry):
+    """[(path, as matched)] of one ``records`` entry (files only, sorted), or None."""
+    pattern = str(Path(entry).expanduser())
+    absolute = Path(pattern).is_absolute()
+    for base in [None] if absolute else search_folders(scenario_path):
+        try:
+            if glob.has_magic(pattern):
+                found = glob.glob(pattern, root_dir=base, recursive=True)
+            else:
+                found = [pattern] if (Path(base or "") / pattern).exists() else []
+        except (OSError, ValueError):  # a name too long, an unreadable folder
+            found = []
+        hits = sorted((Path(base or "") / f, f) for f in found)
+        hits = [(p, f) for p, f in hits if not p.is_dir()]
+        if hits:
+            return hits
+    return None
 
 
 def _record_info(rec):
@@ -314,6 +426,12 @@ def _record_motion(chk, table, where):
         folders = ", ".join(str(f) for f in search_folders(chk.path))
         raise chk.error(f"{where} record = {name!r}", f"no such file in any of the folders "
                         f"searched: {folders}")
+    return _read_record_file(chk, table, f"{where} record = {name!r}", path)
+
+
+def _read_record_file(chk, table, at, path):
+    """The record file at ``path``, by the table's format (else its name), units and dt."""
+    where = "[ground_motion]"
     units = table.get("units")
     if units is not None:
         units = chk.string(table, where, "units")
@@ -328,11 +446,12 @@ def _record_motion(chk, table, where):
         if key in table and key not in takes:
             raise chk.error(f"{where} {key} = {table[key]!r}",
                             f"a {actual} record states its own {key}; only a single-column "
-                            "record (and, for units, a CSV) takes it from the scenario")
+                            "record (and, for units, a CSV) takes it from the scenario (here: "
+                            f"{path.name})")
     try:
         return read_record(path, fmt or None, dt=dt, units=units)
     except RecordError as err:
-        raise chk.error(f"{where} record = {name!r}", str(err)) from None
+        raise chk.error(at, str(err)) from None
 
 
 def _synthetic_motion(chk, table, where, kind):
@@ -372,11 +491,11 @@ def _windowed(chk, table, where, rec):
 _QUANTITY = re.compile(r"\s*([+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)\s*(.*?)\s*")
 
 
-def pga_target(chk, table, where):
-    """``scale_to_pga`` in m/s2: a number (m/s2) or a string with a unit ("0.4 g", "392 gal",
-    "3.4 m/s2")."""
-    value = table["scale_to_pga"]
-    at = f"{where} scale_to_pga = {value!r}"
+def pga_target(chk, table, where, key="scale_to_pga"):
+    """An acceleration (``scale_to_pga``, scale_to_sa's ``value``) in m/s2: a number (m/s2) or a
+    string with a unit ("0.4 g", "392 gal", "3.4 m/s2")."""
+    value = table[key]
+    at = f"{where} {key} = {value!r}"
     if isinstance(value, str):
         m = _QUANTITY.fullmatch(value)
         unit = parse_unit(m.group(2)) if m and m.group(2) else None
@@ -387,27 +506,96 @@ def pga_target(chk, table, where):
         if not (math.isfinite(target) and target > 0):
             raise chk.error(at, "must be positive and finite")
         return target, at
-    return chk.number(table, where, "scale_to_pga", positive=True), at
+    return chk.number(table, where, key, positive=True), at
 
 
-def _scaled(chk, table, where, rec):
-    """The record scaled by ``scale`` or to ``scale_to_pga`` (not both)."""
-    if "scale" in table and "scale_to_pga" in table:
-        raise chk.error(where, 'give "scale" or "scale_to_pga", not both')
+def _scaling(chk, table, where, cases):
+    """The table's scaling rule, checked once: (kind, value, at, spectral target or None)
+    with kind None, "scale", "pga" or "sa"."""
+    given = [k for k in ("scale", "scale_to_pga", "scale_to_sa") if k in table]
+    if len(given) > 1:
+        raise chk.error(where, f'give one of "scale", "scale_to_pga" and "scale_to_sa", not '
+                        f'{" and ".join(repr(g) for g in given)}')
     if "scale_to_pga" in table:
         target, at = pga_target(chk, table, where)
+        return "pga", target, at, None
+    if "scale" in table:
+        factor = chk.number(table, where, "scale")
+        return "scale", factor, f"{where} scale = {factor!r}", None
+    if "scale_to_sa" in table:
+        sa = _sa_target(chk, table["scale_to_sa"], f"{where[:-1]}.scale_to_sa]", cases)
+        return "sa", sa["target_m_s2"], f"{where} scale_to_sa", sa
+    return None, None, None, None
+
+
+def _sa_target(chk, spec, where, cases):
+    """scale_to_sa = {period, value, damping}: the target pseudo-spectral acceleration
+    ``value`` (m/s2 or with a unit) of the SDOF oscillator of ``period`` (s, or "isolated":
+    2 pi / w_1 of the first isolated case, eq. 22.12) and ``damping`` (fraction of critical,
+    default 0.05)."""
+    if not isinstance(spec, dict):
+        raise chk.error(where, 'expected a table { period = <s> or "isolated", value = <m/s2 or '
+                        '"0.2 g">, damping = 0.05 }')
+    chk.keys(spec, where, SA_KEYS, required=("period", "value"))
+    period = spec["period"]
+    out = {}
+    if period == "isolated":
+        isolated = [c for c in cases if not c.params["fixed_base"]]
+        if not isolated:
+            raise chk.error(f"{where} period = 'isolated'", "needs an isolated case "
+                            "(fixed_base = false); give the period in s")
+        case = isolated[0]
+        w1 = kernel.calculated_parameters(case.params)[0]
+        out.update(period_of=f'case "{case.name}": 2 pi / natural_frequency[1] '
+                   f'({w1:.6g} rad/s, eq. 22.12)')
+        period = 2.0 * math.pi / w1
+    elif isinstance(period, str):
+        raise chk.error(f"{where} period = {period!r}", 'expected a period in s or "isolated"')
+    else:
+        period = chk.number(spec, where, "period", positive=True)
+    target, _ = pga_target(chk, spec, where, "value")
+    damping = chk.number(spec, where, "damping", 0.05, minimum=0.0)
+    if damping >= 1.0:
+        raise chk.error(f"{where} damping = {damping!r}", "must be below 1 (a fraction of "
+                        "critical)")
+    return dict(out, period_s=period, damping=damping, target_m_s2=target)
+
+
+def _spectral_acceleration(rec, period, damping):
+    """PSa of the record at ``period`` and ``damping`` (isofmu.spectra: the exact response of
+    the SDOF oscillator to the record linear between its samples)."""
+    try:
+        from .spectra import response_spectra
+    except ImportError as err:
+        raise ScenarioError(f"scale_to_sa needs scipy (pip install scipy): {err}") from None
+    return float(response_spectra(rec.accel, rec.dt, [period], [damping]).psa[0, 0])
+
+
+def _scaled(chk, where, rec, rule):
+    """(record, spectral info or None): the record scaled by the rule of ``_scaling``."""
+    kind, value, at, sa = rule
+    spectral = None
+    if kind is None:
+        return rec, None
+    if where != "[ground_motion]":  # a suite's record: its name after the key
+        at = f"{at} ({where.split('] ', 1)[1]})"
+    if kind == "pga":
         if rec.pga == 0:
             raise chk.error(at, "the motion is all zeros")
-        factor = target / rec.pga
-    elif "scale" in table:
-        factor = chk.number(table, where, "scale")
-        at = f"{where} scale = {factor!r}"
+        factor = value / rec.pga
+    elif kind == "sa":
+        psa = _spectral_acceleration(rec, sa["period_s"], sa["damping"])
+        if not psa > 0:
+            raise chk.error(at, f"the motion's PSa at {sa['period_s']:.4g} s is 0 (the motion "
+                            "is all zeros)")
+        factor = value / psa
+        spectral = dict(sa, record_sa_m_s2=psa)
     else:
-        return rec
+        factor = value
     with np.errstate(all="ignore"):
         rec = rec.scaled(factor)
     _check_motion(chk, at, rec, " after scaling")
-    return rec
+    return rec, spectral
 
 
 # ----------------------------------------------------------------------------------------------
@@ -466,6 +654,8 @@ def _load(path, data):
     scenario.expectations = _expectations(chk, data, scenario)
     if scenario.motion is not None:
         scenario.warnings = list(scenario.motion.warnings)
+    for rec in scenario.suite or ():
+        scenario.warnings += rec.motion.warnings
     return scenario
 
 
@@ -565,13 +755,45 @@ def _frequency_response_scenario(chk, data, path, name, description, cases, outp
 def _time_history_scenario(chk, data, sim, path, name, description, cases, outputs):
     if "ground_motion" not in data:
         raise chk.error("top level", "missing [ground_motion] table")
-    rec, info, pad = ground_motion(chk, chk.table(data, "top level", "ground_motion"))
+    table = chk.table(data, "top level", "ground_motion")
+    if "records" in table:
+        return _suite_scenario(chk, table, sim, path, name, description, cases, outputs)
+    rec, info, pad = ground_motion(chk, table, cases)
+    rec, step, stop = _run_length(chk, sim, rec, info, pad)
+    return Scenario(path, name, description, cases, outputs, step, stop, rec, info)
+
+
+def _suite_scenario(chk, table, sim, path, name, description, cases, outputs):
+    """A scenario over a record suite: every record with its own step and stop time (the
+    [simulation] ones if given, checked against each record)."""
+    motions, pad = suite_motions(chk, table, cases)
+    suite = []
+    for label, rec, info in motions:
+        rec, step, stop = _run_length(chk, sim, rec, info, pad, f" {label}")
+        suite.append(SuiteRecord(label, rec, info, step, stop))
+    entries = table["records"]
+    info = {"type": "suite", "records": [r.name for r in suite],
+            "entries": [entries] if isinstance(entries, str) else list(entries),
+            "scaling": _scaling_text(table), "pad_zeros": pad}
+    return Scenario(path, name, description, cases, outputs, 0.0, 0.0, None, info, suite=suite)
+
+
+def _scaling_text(table):
+    for key in ("scale", "scale_to_pga", "scale_to_sa"):
+        if key in table:
+            return {key: table[key]}
+    return {}
+
+
+def _run_length(chk, sim, rec, info, pad, whose=""):
+    """(record as the steps see it, step, stop time) of one motion under [simulation];
+    ``whose`` names a suite's record in the messages."""
     step = chk.number(sim, "[simulation]", "step", rec.dt, positive=True)
-    rec = _sampled_for(chk, sim, rec, step, info)
+    rec = _sampled_for(chk, sim, rec, step, info, whose)
     stop = chk.number(sim, "[simulation]", "stop_time", float(rec.time[-1]), positive=True)
     if stop > rec.time[-1] + 1e-9 * rec.dt and not pad:
         raise chk.error(f"[simulation] stop_time = {stop!r}",
-                        f"is past the end of the ground motion ({rec.time[-1]:g} s); set "
+                        f"is past the end of the ground motion{whose} ({rec.time[-1]:g} s); set "
                         "[ground_motion] pad_zeros = true to continue with zero input")
     if not stop / step <= MAX_SAMPLES:
         raise chk.error(f"[simulation] stop_time = {stop!r}",
@@ -584,10 +806,10 @@ def _time_history_scenario(chk, data, sim, path, name, description, cases, outpu
     if not math.isclose(n * step, stop, rel_tol=1e-9, abs_tol=1e-12):
         raise chk.error(f"[simulation] stop_time = {stop!r}",
                         f"is not a whole number of steps of {step!r} s")
-    return Scenario(path, name, description, cases, outputs, step, n * step, rec, info)
+    return rec, step, n * step
 
 
-def _sampled_for(chk, sim, rec, step, info):
+def _sampled_for(chk, sim, rec, step, info, whose=""):
     """The motion as the steps of ``step`` see it. A step equal to the motion's dt, or dt/m for
     a whole m, sees every sample (the first-order hold interpolates linearly in between); any
     other step would drop or shift samples, so it is refused unless [simulation] resample =
@@ -601,11 +823,11 @@ def _sampled_for(chk, sim, rec, step, info):
         return rec
     if not resample:
         raise chk.error(f"[simulation] step = {step!r}",
-                        f"the ground motion is sampled at dt = {rec.dt!r} s; a step must be dt "
-                        "or dt/m for a whole m (then the record is interpolated linearly in "
-                        "between), or set [simulation] resample = true to resample the motion "
-                        "at the step (linear interpolation; samples between the new points "
-                        "are not seen)")
+                        f"the ground motion{whose} is sampled at dt = {rec.dt!r} s; a step must "
+                        "be dt or dt/m for a whole m (then the record is interpolated linearly "
+                        "in between), or set [simulation] resample = true to resample the "
+                        "motion at the step (linear interpolation; samples between the new "
+                        "points are not seen)")
     resampled = motion.resample(rec, step)
     info["resampled"] = {"from_dt_s": rec.dt, "to_dt_s": step, "samples": len(resampled.time),
                          "method": "linear interpolation at the step; samples between the new "
@@ -639,7 +861,16 @@ def _expectation(chk, where, e, scenario):
         raise chk.error(f"{where} output = {output!r}", f"unknown output{_did_you_mean(output)}")
     if output not in scenario.outputs:
         raise chk.error(f"{where} output = {output!r}", "is not in [simulation] outputs")
-    stat = chk.string(e, where, "stat", "peak", choices=STATS)
+    if scenario.suite is not None:  # a statistic over the suite's per-record peaks
+        stat = chk.string(e, where, "stat", "mean", choices=set(SUITE_STATISTICS))
+        if "after" in e:
+            raise chk.error(f"{where} after = {e['after']!r}", "a suite's expectations are "
+                            "statistics of whole-run peaks; remove after")
+        if scenario.sweep is not None:
+            raise chk.error(where, "a suite over a [sweep] has no [[expect]]; use one of "
+                            "the sweep's points as a suite scenario of its own")
+    else:
+        stat = chk.string(e, where, "stat", "peak", choices=STATS)
     if fr is not None and stat != "transmissibility_max_error":
         raise chk.error(f"{where} stat = {stat!r}", "a [frequency_response] scenario "
                         "supports 'transmissibility_max_error' only")

@@ -59,6 +59,7 @@ class Point:
     case: str
     values: tuple     # one per axis
     params: dict      # every FMU parameter
+    motion: int = 0   # which of the run's motions drives it (a suite's record; a sweep has one)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -172,17 +173,23 @@ def points_of(scenario, axes):
     return points
 
 
-def fingerprint(axes, points, accel, step, outputs, input_hold, fmu_guid):
+def fingerprint(axes, points, motions, outputs, input_hold, fmu_guid):
     """Identifies the sweep's results by what they are computed from, after parsing and
     resolving (so a comment in the scenario changes nothing, a changed record does): the axes,
-    every point's parameters, the ground-motion samples and step, the outputs, the input hold
-    and the FMU's GUID."""
-    h = hashlib.sha256(json.dumps({
+    every point's parameters (and motion), the ground-motion samples and step of every motion
+    [(inputs, step)], the outputs, the input hold and the FMU's GUID."""
+    definition = {
         "axes": [[a.name, a.values] for a in axes],
-        "points": [[p.case, list(p.values), sorted(p.params.items())] for p in points],
-        "step": float(step), "samples": len(accel), "outputs": list(outputs),
-        "input_hold": input_hold, "fmu": str(fmu_guid)}, sort_keys=True).encode())
-    h.update(np.ascontiguousarray(accel, dtype="<f8").tobytes())
+        "points": [[p.case, list(p.values), sorted(p.params.items())] +
+                   ([p.motion] if len(motions) > 1 else []) for p in points],
+        "outputs": list(outputs), "input_hold": input_hold, "fmu": str(fmu_guid)}
+    if len(motions) == 1:
+        definition.update(step=float(motions[0][1]), samples=len(motions[0][0]))
+    else:
+        definition["motions"] = [[float(step), len(accel)] for accel, step in motions]
+    h = hashlib.sha256(json.dumps(definition, sort_keys=True).encode())
+    for accel, _ in motions:
+        h.update(np.ascontiguousarray(accel, dtype="<f8").tobytes())
     return h.hexdigest()[:16]
 
 
@@ -202,53 +209,60 @@ def _process_setup():
     init_worker()
 
 
-def _pool_init(fmu_path, accel, step, outputs):
+def _pool_init(fmu_path, motions, outputs):
     _process_setup()
-    _worker_init(fmu_path, accel, step, outputs)
+    _worker_init(fmu_path, motions, outputs)
 
 
-def _worker_init(fmu_path, accel, step, outputs):
+def _worker_init(fmu_path, motions, outputs):
+    """One FMU instance for the process, and the run's motions [(inputs, step)] (a sweep has
+    one, a suite one per record), sent once rather than with every point."""
     from .runner import FmuRunner
     _WORKER.clear()
     _WORKER.update(runner=FmuRunner(fmu_path, instance_name=f"sweep{os.getpid()}"),
-                   accel=np.asarray(accel), step=step, outputs=list(outputs))
+                   motions=[(np.asarray(a), s) for a, s in motions], outputs=list(outputs))
 
 
-def _worker_run(index, params):
+def _worker_run(index, params, motion=0):
     w = _WORKER
-    return index, w["runner"].peaks(w["accel"], w["step"], w["outputs"], params=params).tolist()
+    accel, step = w["motions"][motion]
+    return index, w["runner"].peaks(accel, step, w["outputs"], params=params).tolist()
 
 
 def _dask_run(index, params, fmu_bytes, guid, accel, step, outputs):
     """A Dask task: the FMU arrives as bytes, is written once per worker process and loaded
-    once; later tasks on that worker reuse the instance."""
-    key = (guid, step, len(accel), tuple(outputs))
-    if _WORKER.get("key") != key:
+    once; later tasks on that worker reuse the instance. The motion comes with the task (a
+    future Dask resolves on the worker, which keeps it), so nothing of an earlier run's
+    motions is reused."""
+    if _WORKER.get("guid") != guid:
         import tempfile
         path = Path(tempfile.gettempdir()) / f"isofmu-{os.getpid()}-{abs(hash(guid))}.fmu"
         if not path.exists():
             path.write_bytes(fmu_bytes)
         if "runner" in _WORKER:
             _WORKER["runner"].close()
-        _worker_init(path, accel, step, outputs)
-        _WORKER["key"] = key
-    return _worker_run(index, params)
+        _worker_init(path, [], outputs)
+        _WORKER["guid"] = guid
+    return index, _WORKER["runner"].peaks(np.asarray(accel), step, outputs,
+                                          params=params).tolist()
 
 
-def run_local(points, fmu, accel, step, outputs, workers, on_result):
+def run_local(points, fmu, motions, outputs, workers, on_result):
+    """Every point on ``workers`` local processes (or in this one), each point driven by its
+    motion of ``motions`` [(inputs, step)]; ``on_result(index, peaks)`` as points finish."""
     if workers <= 1:
-        _worker_init(fmu, accel, step, outputs)
+        _worker_init(fmu, motions, outputs)
         try:
             for p in points:
-                on_result(*_worker_run(p.index, p.params))
+                on_result(*_worker_run(p.index, p.params, p.motion))
         finally:
             _WORKER.pop("runner").close()
         return
     ctx = get_context("spawn")  # a fresh interpreter per worker: nothing of the parent's FMI state
     with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_pool_init,
-                             initargs=(str(fmu), np.asarray(accel).tolist(), step,
-                                       outputs)) as pool:
-        futures = [pool.submit(_worker_run, p.index, p.params) for p in points]
+                             initargs=(str(fmu), [(np.asarray(a).tolist(), s)
+                                                  for a, s in motions], outputs)) as pool:
+        futures = [pool.submit(_worker_run, p.index, p.params, p.motion) for p in points]
         try:
             for f in as_completed(futures):
                 on_result(*f.result())
@@ -258,7 +272,7 @@ def run_local(points, fmu, accel, step, outputs, workers, on_result):
             raise
 
 
-def run_dask(points, fmu, accel, step, outputs, scheduler, on_result, client=None):
+def run_dask(points, fmu, motions, outputs, scheduler, on_result, client=None):
     try:
         from distributed import Client, as_completed as dask_completed
     except ImportError:
@@ -269,9 +283,10 @@ def run_dask(points, fmu, accel, step, outputs, scheduler, on_result, client=Non
     try:
         guid = fmu_info(fmu)["guid"]
         fmu_bytes = client.scatter(Path(fmu).read_bytes(), broadcast=True)
-        accel_f = client.scatter(np.asarray(accel), broadcast=True)
-        futures = [client.submit(_dask_run, p.index, p.params, fmu_bytes, guid, accel_f, step,
-                                 outputs, pure=False) for p in points]
+        accels = client.scatter([np.asarray(a) for a, _ in motions], broadcast=True)
+        futures = [client.submit(_dask_run, p.index, p.params, fmu_bytes, guid,
+                                 accels[p.motion], motions[p.motion][1], outputs, pure=False)
+                   for p in points]
         for f in dask_completed(futures):
             on_result(*f.result())
     finally:
@@ -339,18 +354,19 @@ def _partial_header(fp, axes, outputs):
     return f"# sweep {fp}\n" + ",".join(_header(axes, outputs)) + ",crc32\n"
 
 
-def _completed(out_dir, fp):
-    """The summary of this very sweep if its results are already published in out_dir."""
+def _completed(out_dir, fp, files=FILES):
+    """The summary of this very sweep (or suite: its ``files``, the table first) if its
+    results are already published in out_dir."""
     from .output import _marker
     marker = _marker(out_dir)
-    if not marker or not set(FILES) <= set(marker["files"]):
+    if not marker or not set(files) <= set(marker["files"]):
         return None
     try:
         summary = json.loads((out_dir / "summary.json").read_text("utf-8"))
     except (OSError, ValueError):
         return None
     if not isinstance(summary, dict) or summary.get("fingerprint") != fp or \
-            not (out_dir / "sweep.csv").is_file():
+            not (out_dir / files[0]).is_file():
         return None
     return summary
 
@@ -495,44 +511,31 @@ def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
     outputs = scenario.outputs
     n = int(round(scenario.stop_time / scenario.step))
     accel = step_inputs(scenario.motion, np.arange(n) * scenario.step, scenario.input_hold)
-    fp = fingerprint(axes, points, accel, scenario.step, outputs, scenario.input_hold,
-                     info["guid"])
+    motions = [(accel, scenario.step)]
+    fp = fingerprint(axes, points, motions, outputs, scenario.input_hold, info["guid"])
     out_dir = Path(out_dir)
     refuse_foreign(out_dir, FILES, keep=(PARTIAL, LOCK))
     out_dir.mkdir(parents=True, exist_ok=True)
     lock = _lock(out_dir)
     try:
         return _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, client,
-                           axes, expectations, points, info, outputs, n, accel, fp)
+                           axes, expectations, points, info, outputs, n, motions, fp)
     finally:
         if lock is not None:
             lock.close()
 
 
 def _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, client, axes,
-                expectations, points, info, outputs, n, accel, fp):
+                expectations, points, info, outputs, n, motions, fp):
     partial = out_dir / PARTIAL
     if resume and not partial.exists():
         done = _completed(out_dir, fp)
         if done is not None:
             return dict(done, already_complete=True, computed_now=0, resumed=done["points"])
-    peaks = read_partial(partial, fp, points, len(outputs)) if resume else {}
-    todo = [p for p in points if p.index not in peaks]
-    workers = min(workers or os.cpu_count() or 1, MAX_WORKERS, max(len(todo), 1))
-
-    def execute(on_result):
-        if scheduler or client is not None:
-            run_dask(todo, fmu, accel, scenario.step, outputs, scheduler, on_result, client)
-        else:
-            run_local(todo, fmu, accel, scenario.step, outputs, workers, on_result)
-
-    # the log starts again with only the rows accepted (a torn or bad row is not appended to)
-    write_text(partial, _partial_header(fp, axes, outputs) +
-               "".join(_partial_line(points[i], peaks[i]) for i in sorted(peaks)))
-    t0 = time.perf_counter()
-    _compute_logged(partial, points, peaks, execute,
-                    Progress(len(points), quiet, scenario.name, unit="point"))
-    wall = time.perf_counter() - t0
+    peaks, todo, workers, wall = compute(partial, fp, axes, points, fmu, motions, outputs,
+                                         workers, scheduler, client, resume,
+                                         Progress(len(points), quiet, scenario.name,
+                                                  unit="point"))
 
     found = findings(scenario, axes, points, peaks)
     summary = {
@@ -541,8 +544,7 @@ def _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, clien
                  for a in axes],
         "cases": [c.name for c in scenario.cases], "outputs": outputs,
         "points": len(points), "computed_now": len(todo), "resumed": len(points) - len(todo),
-        "executor": f"dask {scheduler or 'client'}" if (scheduler or client) else
-                    f"{min(workers, max(len(todo), 1))} local process(es)",
+        "executor": executor_name(scheduler, client, workers),
         "wall_time_s": wall, "steps_per_point": n, "step_s": scenario.step,
         "input_hold": scenario.input_hold,
         "ground_motion": scenario.motion_info, "findings": found,
@@ -552,6 +554,37 @@ def _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, clien
     _publish(scenario, out_dir, axes, points, peaks, found, summary)
     partial.unlink()
     return summary
+
+
+def compute(partial, fp, axes, points, fmu, motions, outputs, workers, scheduler, client, resume,
+            progress):
+    """The peaks of every point, {index: peaks}, run on local processes or Dask (``scheduler``
+    or ``client``), each finished point appended to the ``partial`` log at once; with
+    ``resume`` the points the log already holds are not run again. Returns (peaks, the points
+    run now, the local workers used, wall time in s). Shared by sweeps and suites."""
+    peaks = read_partial(partial, fp, points, len(outputs)) if resume else {}
+    todo = [p for p in points if p.index not in peaks]
+    workers = min(workers or os.cpu_count() or 1, MAX_WORKERS, max(len(todo), 1))
+
+    def execute(on_result):
+        if scheduler or client is not None:
+            run_dask(todo, fmu, motions, outputs, scheduler, on_result, client)
+        else:
+            run_local(todo, fmu, motions, outputs, workers, on_result)
+
+    # the log starts again with only the rows accepted (a torn or bad row is not appended to)
+    write_text(partial, _partial_header(fp, axes, outputs) +
+               "".join(_partial_line(points[i], peaks[i]) for i in sorted(peaks)))
+    t0 = time.perf_counter()
+    _compute_logged(partial, points, peaks, execute, progress)
+    return peaks, todo, workers, time.perf_counter() - t0
+
+
+def executor_name(scheduler, client, workers):
+    """What ran the points, for the summary."""
+    if scheduler or client is not None:
+        return f"dask {scheduler or 'client'}"
+    return f"{workers} local process(es)"
 
 
 def _compute_logged(partial, points, peaks, execute, progress):

@@ -108,11 +108,11 @@ def test_resume_finishes_an_interrupted_sweep(tmp_path, fmu_path, monkeypatch):
     out = tmp_path / "interrupted"
     real, calls = sweep_module._worker_run, []
 
-    def dying(index, params):
+    def dying(index, params, motion=0):
         if len(calls) == 5:
             raise KeyboardInterrupt
         calls.append(index)
-        return real(index, params)
+        return real(index, params, motion)
     monkeypatch.setattr(sweep_module, "_worker_run", dying)
     assert sweep(path, "--workers", 1, "--quiet", "--out", out, "--fmu", fmu_path) == 130
     monkeypatch.undo()

@@ -44,11 +44,11 @@ def unscaled(tmp_path, record, count=6, name="u.toml"):
 def interrupt_after(monkeypatch, k):
     real, calls = sweep_module._worker_run, []
 
-    def dying(index, params):
+    def dying(index, params, motion=0):
         if len(calls) == k:
             raise KeyboardInterrupt
         calls.append(index)
-        return real(index, params)
+        return real(index, params, motion)
     monkeypatch.setattr(sweep_module, "_worker_run", dying)
 
 
