@@ -202,7 +202,8 @@ def _run(args):
     scenario, code = _load_or_error(Path(args.scenario) if args.scenario else DEFAULT_SCENARIO)
     if scenario is None:
         return code
-    if scenario.sweep is not None:  # a sweep scenario: run its sweep with the defaults
+    if scenario.sweep is not None or scenario.suite is not None:
+        # a sweep or a record suite: run it with the defaults (local worker processes)
         return _run_sweep(scenario, args.out, args.fmu, quiet=args.quiet, check=args.check)
     out, fmu, code = _out_and_fmu(args.out, args.fmu, scenario)
     if fmu is None:
@@ -223,9 +224,9 @@ def _sweep(args):
     scenario, code = _load_or_error(Path(args.scenario))
     if scenario is None:
         return code
-    if scenario.sweep is None:
-        return _error(f"{args.scenario}: has no [sweep] table (use 'isofmu run' for a single "
-                      "run)")
+    if scenario.sweep is None and scenario.suite is None:
+        return _error(f"{args.scenario}: has no [sweep] table and no record suite (use "
+                      "'isofmu run' for a single run)")
     if args.workers is not None and args.workers < 1:
         return _error(f"--workers {args.workers}: must be at least 1")
     return _run_sweep(scenario, args.out, args.fmu, workers=args.workers,
@@ -235,8 +236,12 @@ def _sweep(args):
 
 def _run_sweep(scenario, out_arg, fmu_arg, workers=None, scheduler=None, resume=False,
                quiet=False, check=False):
-    """``isofmu sweep``, and ``isofmu run`` on a sweep scenario (with the defaults)."""
-    from .sweep import format_summary, run_sweep
+    """``isofmu sweep``, and ``isofmu run`` on a sweep scenario (with the defaults); a record
+    suite (over a sweep or not) runs on the same executors (``isofmu.suite``)."""
+    if scenario.suite is not None:
+        from .suite import format_summary, run_suite as run_sweep
+    else:
+        from .sweep import format_summary, run_sweep
 
     out, fmu, code = _out_and_fmu(out_arg, fmu_arg, scenario)
     if fmu is None:
@@ -247,7 +252,7 @@ def _run_sweep(scenario, out_arg, fmu_arg, workers=None, scheduler=None, resume=
     if summary is None:
         return code
     print(format_summary(summary))
-    print(f"results in {out}/: sweep.csv, summary.json, sweep.png")
+    print(f"results in {out}/: {', '.join(summary.get('files', []))}")
     if check and not all(e["passed"] for e in summary["expectations"]):
         print("isofmu: an expectation failed", file=sys.stderr)
         return 1

@@ -24,7 +24,11 @@ def study_of(scenario):
 
 
 def run(scenario, fmu, out_dir, quiet=False):
-    """Run every case; write the results into out_dir. Returns the summary dict."""
+    """Run every case; write the results into out_dir. Returns the summary dict. A record
+    suite is run by ``isofmu.suite`` (every record x case, on local worker processes)."""
+    if scenario.suite is not None:
+        from .suite import run_suite
+        return run_suite(scenario, fmu, out_dir, quiet=quiet)
     study = study_of(scenario)
     study.check(scenario)
     info = fmu_info(fmu)
@@ -63,6 +67,9 @@ def _summary(scenario, info):
 
 def format_summary(summary):
     """The terminal table of a run's summary."""
+    if "records" in summary:
+        from . import suite
+        return suite.format_summary(summary)
     study = frequency_response if "frequency_response" in summary else time_history
     return "\n".join([f"scenario {summary['scenario']}: FMU {summary['fmu']['guid']}"] +
                      study.table_lines(summary) + expect.table_lines(summary["expectations"]))
