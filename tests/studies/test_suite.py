@@ -436,3 +436,20 @@ def test_the_shipped_records_are_what_their_generator_writes():
         assert (KT / name).read_text() == generate.text(rec), name
         shipped = np.loadtxt(KT / name, delimiter=",", skiprows=1)[:, 1]
         assert np.max(np.abs(shipped - rec.accel)) <= 5e-7
+
+
+def test_scale_to_sa_of_a_single_record(tmp_path, fmu_path):
+    """scale_to_sa works for one record too: El Centro to PSa(1.0 s, 5 %) = 0.2 g by eqsig."""
+    from eqsig import sdof
+    p = tmp_path / "one.toml"
+    p.write_text(f'[scenario]\nname = "one"\n[ground_motion]\nrecord = "{ELCENTRO}"\n'
+                 'scale_to_sa = { period = 1.0, value = "0.2 g" }\n[simulation]\n'
+                 'stop_time = 2.0\n')
+    out = tmp_path / "o"
+    assert isofmu_run(p, "--quiet", "--out", out, "--fmu", fmu_path) == 0
+    g = json.loads((out / "summary.json").read_text())["ground_motion"]
+    assert g["scale_to_sa"]["damping"] == 0.05 and g["scale_to_sa"]["period_s"] == 1.0
+    raw = np.loadtxt(ELCENTRO, delimiter=",", skiprows=1)[:, 1]
+    _, _, psa = sdof.pseudo_response_spectra(raw * g["scale_factor"], 0.02, np.array([1.0]),
+                                             0.05)
+    assert psa[0] == pytest.approx(0.2 * G, rel=1e-7)
