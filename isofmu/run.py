@@ -10,7 +10,8 @@ share: the FMU instance and progress bar, the summary's common part, the staging
 from pathlib import Path
 
 from .fmu.structure_interface import INTEGRATORS
-from . import expect, frequency_response, time_history
+from . import engineering, expect, frequency_response, time_history
+from .checker import ScenarioError
 from .fmufile import fmu_info
 from .model import OUTPUT_UNITS
 from .output import Staging, strict_json, write_text
@@ -30,6 +31,11 @@ def run(scenario, fmu, out_dir, quiet=False):
         from .suite import run_suite
         return run_suite(scenario, fmu, out_dir, quiet=quiet)
     study = study_of(scenario)
+    metrics = [o for o in scenario.outputs if o in engineering.SWEEP_METRICS]
+    if metrics:
+        raise ScenarioError(f"{scenario.path}: [simulation] outputs: \"{metrics[0]}\" is a "
+                            "sweep value (isofmu sweep); isofmu run reports it in summary.json "
+                            "as each case's spectral_demand")
     study.check(scenario)
     info = fmu_info(fmu)
     runner = FmuRunner(fmu, instance_name=scenario.name)
@@ -58,7 +64,7 @@ def _summary(scenario, info):
     """The part of summary.json every study has; the study adds its own keys."""
     return {"scenario": scenario.name, "description": scenario.description,
             "file": str(scenario.path), "fmu": info, "outputs": scenario.outputs,
-            "units": {o: OUTPUT_UNITS[o] for o in scenario.outputs},
+            "units": {o: engineering.unit_of(o) for o in scenario.outputs},
             "cases": {case.name: {"parameters": case.params, "overrides": case.overrides,
                                   "integrator": INTEGRATORS[case.params["integrator"]],
                                   "substeps": case.params["substeps"]}

@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import expect, sweep
+from . import engineering, expect, sweep
+from .engineering import unit_of
 from .fmu.structure_interface import OUTPUTS
 from .fmufile import fmu_info
-from .model import OUTPUT_UNITS
 from .motion import step_inputs
 from .output import Staging, atomic, refuse_foreign, strict_json, write_text
 from .progress import Progress
@@ -120,7 +120,8 @@ def run_suite(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
                 return dict(done, already_complete=True, computed_now=0, resumed=done["runs"])
         peaks, todo, workers, wall = sweep.compute(
             partial, fp, log_axes, points, fmu, motions, scenario.outputs, workers, scheduler,
-            client, resume, Progress(len(points), quiet, scenario.name, unit="run"))
+            client, resume, Progress(len(points), quiet, scenario.name, unit="run"),
+            scenario.spectra)
         stats = statistics(scenario, axes, points, peaks)
         summary = _summary(scenario, info, axes, points, peaks, stats)
         summary.update(
@@ -180,7 +181,7 @@ def suite_csv(scenario, axes, points, peaks):
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["case", "record"] + [a.name for a in axes] +
                ["scale factor", "PGA [m/s2]"] +
-               [f"peak {o} [{OUTPUT_UNITS[o]}]" for o in scenario.outputs])
+               [f"{sweep._value_name(o)} [{unit_of(o)}]" for o in scenario.outputs])
     for p in points:
         rec = records[p.values[0]]
         w.writerow([p.case, p.values[0]] + [_number(v) if isinstance(v, float) else v
@@ -200,7 +201,7 @@ def statistics_csv(scenario, axes, stats):
         for o in scenario.outputs:
             st = table[o]
             w.writerow([case] + [_number(v) if isinstance(v, float) else v for v in values] +
-                       [o, OUTPUT_UNITS[o], st["records"]] + [_number(st[c]) for c in COLUMNS])
+                       [o, unit_of(o), st["records"]] + [_number(st[c]) for c in COLUMNS])
     return buf.getvalue()
 
 
@@ -220,6 +221,9 @@ def _publish(scenario, out_dir, axes, points, peaks, stats, summary):
 def label(output):
     """('peak absolute equipment acceleration', 'm/s²'): the output's name in words, with what
     the interface table says it is measured against (absolute, relative to the ground)."""
+    if output in engineering.SWEEP_METRICS:
+        return ("floor PSa at the equipment period (broadened)",
+                unit_of(output).replace("s2", "s²"))
     var = next(v for v in OUTPUTS if v.name == output)
     body, quantity = output.rsplit(".", 1)
     what = f"{body.replace('_', ' ')} {quantity.replace('_', ' ')}"
@@ -227,7 +231,7 @@ def label(output):
         what = "absolute " + what
     elif "relative to the ground" in var.description:
         what += " relative to the ground"
-    return f"peak {what}", OUTPUT_UNITS[output].replace("s2", "s²")
+    return f"peak {what}", unit_of(output).replace("s2", "s²")
 
 
 #: how each statistic is drawn: (line style, legend text)
@@ -370,7 +374,7 @@ def format_summary(s):
         lines.append(head)
         for case, entry in s["cases"].items():
             for o, st in entry["statistics"].items():
-                lines.append(f"{case:18s} {o:24s} {OUTPUT_UNITS[o]:5s}" + "".join(
+                lines.append(f"{case:18s} {o:24s} {unit_of(o):5s}" + "".join(
                     f" {st[c]:10.4g}" if st[c] is not None else f" {'-':>10s}"
                     for c in COLUMNS))
     else:

@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import expect, model
+from . import engineering, expect, model
+from .engineering import unit_of
 from .checker import Checker, flatten
 from .fmufile import fmu_info
-from .model import OUTPUT_UNITS
 from .output import Staging, refuse_foreign, save_figure, strict_json, write_text
 from .progress import Progress
 from .motion import step_inputs
@@ -173,16 +173,19 @@ def points_of(scenario, axes):
     return points
 
 
-def fingerprint(axes, points, motions, outputs, input_hold, fmu_guid):
+def fingerprint(axes, points, motions, outputs, input_hold, fmu_guid, spectra=None):
     """Identifies the sweep's results by what they are computed from, after parsing and
     resolving (so a comment in the scenario changes nothing, a changed record does): the axes,
     every point's parameters (and motion), the ground-motion samples and step of every motion
-    [(inputs, step)], the outputs, the input hold and the FMU's GUID."""
+    [(inputs, step)], the outputs, the input hold and the FMU's GUID (and the spectra settings
+    a spectral value is computed with)."""
     definition = {
         "axes": [[a.name, a.values] for a in axes],
         "points": [[p.case, list(p.values), sorted(p.params.items())] +
                    ([p.motion] if len(motions) > 1 else []) for p in points],
         "outputs": list(outputs), "input_hold": input_hold, "fmu": str(fmu_guid)}
+    if any(o in engineering.SWEEP_METRICS for o in outputs) and spectra is not None:
+        definition["spectra"] = [spectra.dampings[0], spectra.broadening]
     if len(motions) == 1:
         definition.update(step=float(motions[0][1]), samples=len(motions[0][0]))
     else:
@@ -209,27 +212,29 @@ def _process_setup():
     init_worker()
 
 
-def _pool_init(fmu_path, motions, outputs):
+def _pool_init(fmu_path, motions, outputs, spectra=None):
     _process_setup()
-    _worker_init(fmu_path, motions, outputs)
+    _worker_init(fmu_path, motions, outputs, spectra)
 
 
-def _worker_init(fmu_path, motions, outputs):
+def _worker_init(fmu_path, motions, outputs, spectra=None):
     """One FMU instance for the process, and the run's motions [(inputs, step)] (a sweep has
     one, a suite one per record), sent once rather than with every point."""
     from .runner import FmuRunner
     _WORKER.clear()
     _WORKER.update(runner=FmuRunner(fmu_path, instance_name=f"sweep{os.getpid()}"),
-                   motions=[(np.asarray(a), s) for a, s in motions], outputs=list(outputs))
+                   motions=[(np.asarray(a), s) for a, s in motions], outputs=list(outputs),
+                   spectra=spectra)
 
 
 def _worker_run(index, params, motion=0):
     w = _WORKER
     accel, step = w["motions"][motion]
-    return index, w["runner"].peaks(accel, step, w["outputs"], params=params).tolist()
+    return index, engineering.point_values(w["runner"], accel, step, w["outputs"], params,
+                                           w["spectra"])
 
 
-def _dask_run(index, params, fmu_bytes, guid, accel, step, outputs):
+def _dask_run(index, params, fmu_bytes, guid, accel, step, outputs, spectra=None):
     """A Dask task: the FMU arrives as bytes, is written once per worker process and loaded
     once; later tasks on that worker reuse the instance. The motion comes with the task (a
     future Dask resolves on the worker, which keeps it), so nothing of an earlier run's
@@ -241,17 +246,17 @@ def _dask_run(index, params, fmu_bytes, guid, accel, step, outputs):
             path.write_bytes(fmu_bytes)
         if "runner" in _WORKER:
             _WORKER["runner"].close()
-        _worker_init(path, [], outputs)
+        _worker_init(path, [], outputs, spectra)
         _WORKER["guid"] = guid
-    return index, _WORKER["runner"].peaks(np.asarray(accel), step, outputs,
-                                          params=params).tolist()
+    return index, engineering.point_values(_WORKER["runner"], np.asarray(accel), step, outputs,
+                                           params, spectra)
 
 
-def run_local(points, fmu, motions, outputs, workers, on_result):
+def run_local(points, fmu, motions, outputs, workers, on_result, spectra=None):
     """Every point on ``workers`` local processes (or in this one), each point driven by its
-    motion of ``motions`` [(inputs, step)]; ``on_result(index, peaks)`` as points finish."""
+    motion of ``motions`` [(inputs, step)]; ``on_result(index, values)`` as points finish."""
     if workers <= 1:
-        _worker_init(fmu, motions, outputs)
+        _worker_init(fmu, motions, outputs, spectra)
         try:
             for p in points:
                 on_result(*_worker_run(p.index, p.params, p.motion))
@@ -261,7 +266,8 @@ def run_local(points, fmu, motions, outputs, workers, on_result):
     ctx = get_context("spawn")  # a fresh interpreter per worker: nothing of the parent's FMI state
     with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_pool_init,
                              initargs=(str(fmu), [(np.asarray(a).tolist(), s)
-                                                  for a, s in motions], outputs)) as pool:
+                                                  for a, s in motions], outputs,
+                                       spectra)) as pool:
         futures = [pool.submit(_worker_run, p.index, p.params, p.motion) for p in points]
         try:
             for f in as_completed(futures):
@@ -272,7 +278,7 @@ def run_local(points, fmu, motions, outputs, workers, on_result):
             raise
 
 
-def run_dask(points, fmu, motions, outputs, scheduler, on_result, client=None):
+def run_dask(points, fmu, motions, outputs, scheduler, on_result, client=None, spectra=None):
     try:
         from distributed import Client, as_completed as dask_completed
     except ImportError:
@@ -285,7 +291,8 @@ def run_dask(points, fmu, motions, outputs, scheduler, on_result, client=None):
         fmu_bytes = client.scatter(Path(fmu).read_bytes(), broadcast=True)
         accels = client.scatter([np.asarray(a) for a, _ in motions], broadcast=True)
         futures = [client.submit(_dask_run, p.index, p.params, fmu_bytes, guid,
-                                 accels[p.motion], motions[p.motion][1], outputs, pure=False)
+                                 accels[p.motion], motions[p.motion][1], outputs, spectra,
+                                 pure=False)
                    for p in points]
         for f in dask_completed(futures):
             on_result(*f.result())
@@ -300,7 +307,11 @@ def run_dask(points, fmu, motions, outputs, scheduler, on_result, client=None):
 
 def _header(axes, outputs):
     return (["point", "case"] + [a.name for a in axes] +
-            [f"peak {o} [{OUTPUT_UNITS[o]}]" for o in outputs])
+            [f"{_value_name(o)} [{unit_of(o)}]" for o in outputs])
+
+
+def _value_name(output):
+    return output if output in engineering.SWEEP_METRICS else f"peak {output}"
 
 
 def _row(point, peaks):
@@ -486,7 +497,7 @@ def plot(scenario, axes, points, peaks, found, out_dir):
                         for p in sel])
         ax.plot([crossing], [ys], "kv", ms=7,
                 label=f"equipment drops below structure at {crossing:.3f}")
-    units = {OUTPUT_UNITS[o] for o in scenario.outputs}
+    units = {unit_of(o) for o in scenario.outputs}
     ax.set_xlabel(first.name + (" (ω_e/ω_s)" if first.name == "equipment.frequency_ratio"
                                 else ""))
     ax.set_ylabel(f"peak absolute value [{', '.join(sorted(units))}]")
@@ -512,7 +523,8 @@ def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
     n = int(round(scenario.stop_time / scenario.step))
     accel = step_inputs(scenario.motion, np.arange(n) * scenario.step, scenario.input_hold)
     motions = [(accel, scenario.step)]
-    fp = fingerprint(axes, points, motions, outputs, scenario.input_hold, info["guid"])
+    fp = fingerprint(axes, points, motions, outputs, scenario.input_hold, info["guid"],
+                     scenario.spectra)
     out_dir = Path(out_dir)
     refuse_foreign(out_dir, FILES, keep=(PARTIAL, LOCK))
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -535,7 +547,7 @@ def _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, clien
     peaks, todo, workers, wall = compute(partial, fp, axes, points, fmu, motions, outputs,
                                          workers, scheduler, client, resume,
                                          Progress(len(points), quiet, scenario.name,
-                                                  unit="point"))
+                                                  unit="point"), scenario.spectra)
 
     found = findings(scenario, axes, points, peaks)
     summary = {
@@ -557,20 +569,21 @@ def _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, clien
 
 
 def compute(partial, fp, axes, points, fmu, motions, outputs, workers, scheduler, client, resume,
-            progress):
-    """The peaks of every point, {index: peaks}, run on local processes or Dask (``scheduler``
-    or ``client``), each finished point appended to the ``partial`` log at once; with
-    ``resume`` the points the log already holds are not run again. Returns (peaks, the points
-    run now, the local workers used, wall time in s). Shared by sweeps and suites."""
+            progress, spectra=None):
+    """The values of every point, {index: values} (``engineering.point_values``: peaks, and
+    spectral values with the ``spectra`` settings), run on local processes or Dask
+    (``scheduler`` or ``client``), each finished point appended to the ``partial`` log at once;
+    with ``resume`` the points the log already holds are not run again. Returns (values, the
+    points run now, the local workers used, wall time in s). Shared by sweeps and suites."""
     peaks = read_partial(partial, fp, points, len(outputs)) if resume else {}
     todo = [p for p in points if p.index not in peaks]
     workers = min(workers or os.cpu_count() or 1, MAX_WORKERS, max(len(todo), 1))
 
     def execute(on_result):
         if scheduler or client is not None:
-            run_dask(todo, fmu, motions, outputs, scheduler, on_result, client)
+            run_dask(todo, fmu, motions, outputs, scheduler, on_result, client, spectra)
         else:
-            run_local(todo, fmu, motions, outputs, workers, on_result)
+            run_local(todo, fmu, motions, outputs, workers, on_result, spectra)
 
     # the log starts again with only the rows accepted (a torn or bad row is not appended to)
     write_text(partial, _partial_header(fp, axes, outputs) +
@@ -626,7 +639,7 @@ def format_summary(s):
     for case, entry in s["findings"].items():
         for o in s["outputs"]:
             lines.append(f"  {case}: {o} is largest ({entry[o]['max']:.4g} "
-                         f"{OUTPUT_UNITS[o]}) at {s['axes'][0]['name']} = "
+                         f"{unit_of(o)}) at {s['axes'][0]['name']} = "
                          f"{entry[o]['argmax']:.4g}")
         for key in ("critical_frequency_ratio", "tuning_frequency_ratio",
                     "equipment_below_structure_up_to"):

@@ -205,10 +205,12 @@ def test_a_suite_of_mixed_formats_scaled_to_a_pga(tmp_path, fmu_path):
 
 
 def test_a_sweep_over_a_suite_equals_the_sweep_of_each_record(tmp_path, fmu_path):
+    """Also with a sweep value (floor.spectral_demand) among the outputs."""
     two_records(tmp_path)
     grid = '[sweep]\nequipment.frequency_ratio = [0.2, 1.0, 5.0]\n'
     path = tmp_path / "over.toml"
-    path.write_text(suite_text(["suite/*.csv"]) + grid)
+    path.write_text(suite_text(["suite/*.csv"]).replace(
+        '"structure.base_shear"]', '"structure.base_shear", "floor.spectral_demand"]') + grid)
     out = tmp_path / "over"
     assert sweep(path, "--workers", 2, "--quiet", "--out", out, "--fmu", fmu_path) == 0
     header, rows = read_csv(out / "suite.csv")
@@ -218,8 +220,8 @@ def test_a_sweep_over_a_suite_equals_the_sweep_of_each_record(tmp_path, fmu_path
         p = tmp_path / f"{name}.toml"
         p.write_text(f'[scenario]\nname = "one"\n[ground_motion]\nrecord = "suite/{name}"\n'
                      '[simulation]\noutputs = ["equipment.acceleration", '
-                     '"structure.acceleration", "base.displacement", "structure.base_shear"]\n'
-                     '[[case]]\nname = "isolated"\n' + grid)
+                     '"structure.acceleration", "base.displacement", "structure.base_shear", '
+                     '"floor.spectral_demand"]\n[[case]]\nname = "isolated"\n' + grid)
         one = tmp_path / f"sweep_{name}"
         assert sweep(p, "--workers", 1, "--quiet", "--out", one, "--fmu", fmu_path) == 0
         _, srows = read_csv(one / "sweep.csv")
@@ -231,7 +233,7 @@ def test_a_sweep_over_a_suite_equals_the_sweep_of_each_record(tmp_path, fmu_path
     for r in stat_rows:
         ratio, o = float(r[1]), r[2]
         j = ["equipment.acceleration", "structure.acceleration", "base.displacement",
-             "structure.base_shear"].index(o)
+             "structure.base_shear", "floor.spectral_demand"].index(o)
         x = [suite_peaks[(n, ratio)][j] for n in ("kt_01.csv", "kt_02.csv")]
         assert float(r[5]) == pytest.approx(np.mean(x), rel=1e-12)
         assert float(r[10]) == max(x)
