@@ -82,6 +82,21 @@ why = "fails on purpose"
 LONG_SCENARIO = GOOD_SCENARIO.replace("stop_time = 1.0", "stop_time = 53.0\nstep = 0.0002")
 
 
+def _wait_until_loaded(pid, timeout=120.0):
+    """Until the process has mapped the FMU's shared library (its steps start right after):
+    a readiness signal that holds on a loaded machine, where a fixed sleep did not."""
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        try:
+            with open(f"/proc/{pid}/maps") as f:
+                if "IsolatedStructureEquipment.so" in f.read():
+                    return
+        except OSError:
+            return  # ended already: the assertions below say how
+        time.sleep(0.02)
+    raise AssertionError(f"process {pid} did not load the FMU in {timeout} s")
+
+
 def test_ctrl_c_during_a_run_is_interrupted_130_and_publishes_nothing(tmp_path, fmu_path):
     """Before (20 tries): segfaults, exit 3 blaming the FMU, exit 0 with wrong results."""
     scenario = write_scenario(tmp_path, LONG_SCENARIO)
@@ -93,8 +108,8 @@ def test_ctrl_c_during_a_run_is_interrupted_130_and_publishes_nothing(tmp_path, 
     procs = [subprocess.Popen([*ISOFMU, "run", str(scenario), "--quiet", "--out", str(out),
                                "--fmu", str(fmu_path)], cwd=ROOT, stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True) for out in outs]
-    time.sleep(3.0)  # imports done, FMU loaded: the interrupt comes during the steps
     for i, p in enumerate(procs):
+        _wait_until_loaded(p.pid)  # imports done, FMU loaded: the interrupt comes during the steps
         time.sleep(0.05 * i)  # at a different point of the run each
         p.send_signal(signal.SIGINT)
     results = [(p.wait(timeout=600), p.stderr.read()) for p in procs]

@@ -283,6 +283,16 @@ def _children(pid):
     return kids
 
 
+def _wait_for_workers(p, timeout=60.0):
+    """Until the sweep has spawned its pool (it is then past its imports and in the run): a
+    readiness signal that holds on a loaded machine, where a fixed sleep did not."""
+    import time
+    deadline = time.time() + timeout
+    while not _children(p.pid) and time.time() < deadline and p.poll() is None:
+        time.sleep(0.05)
+    time.sleep(0.5)  # the pool's workers start loading the FMU
+
+
 def _start_sweep(tmp_path, fmu_path, k):
     import subprocess
     import sys
@@ -299,7 +309,8 @@ def test_ctrl_c_of_a_sweep_on_two_workers_ends_it_with_130(tmp_path, fmu_path):
     import time
     for k in range(5):
         p = _start_sweep(tmp_path, fmu_path, k)
-        time.sleep(1.5 + 0.2 * k)
+        _wait_for_workers(p)
+        time.sleep(0.2 * k)
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=30)
         assert p.returncode == 130 and "interrupted" in err, (k, p.returncode, err)
@@ -311,7 +322,7 @@ def test_kill_9_of_the_sweep_parent_ends_its_workers(tmp_path, fmu_path):
     import signal
     import time
     p = _start_sweep(tmp_path, fmu_path, "k")
-    time.sleep(1.5)
+    _wait_for_workers(p)
     kids = _children(p.pid)
     assert kids, "the sweep started no worker"
     os.kill(p.pid, signal.SIGKILL)
