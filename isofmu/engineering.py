@@ -56,11 +56,18 @@ def point_values(runner, accel, step, outputs, params, settings):
     return [values[o] for o in outputs]
 
 
+#: deformations engineers check against limits: (output, description)
+DEFORMATIONS = (
+    ("structure.drift", "x_s - x_b: storey drift, the superstructure's deformation"),
+    ("equipment.deformation", "x_e - x_s: the equipment mounting's stretch (anchor bolts)"),
+)
+
+
 def needed_outputs():
     """The FMU outputs these quantities are computed from (the FMU is asked for them even if
     the scenario's [simulation] outputs does not list them)."""
     names = [o for o in SPECTRUM_LEVELS.values() if o]
-    return names + [output for _, output, _, _ in COEFFICIENTS]
+    return names + [output for _, output, _, _ in COEFFICIENTS] + [o for o, _ in DEFORMATIONS]
 
 
 def extremes(times, y):
@@ -70,15 +77,21 @@ def extremes(times, y):
             "min": float(y[j]), "min_time_s": float(times[j])}
 
 
-def coefficients(times, series, p):
-    """V/W and F_b/W as signed extremes; a fixed base has no bearing (omitted)."""
+def quantities(times, series, p):
+    """Drift and equipment deformation (m), V/W and F_b/W as signed extremes with times and
+    the peak |value|; a fixed base has no bearing (omitted)."""
     out = {}
+    for output, text in DEFORMATIONS:
+        entry = extremes(times, series[output])
+        out[output] = dict(entry, peak=max(abs(entry["max"]), abs(entry["min"])),
+                           unit=model.OUTPUT_UNITS[output], description=text)
     for name, output, masses, text in COEFFICIENTS:
         if output == "bearing.force" and p["fixed_base"]:
             continue
         weight = G * sum(p[m] for m in masses)
         entry = extremes(times, series[output] / weight)
         entry["peak"] = max(abs(entry["max"]), abs(entry["min"]))
+        entry["unit"] = "1"
         entry["description"] = text
         out[name] = entry
     return out
@@ -97,19 +110,21 @@ def modal(p):
 
 
 def reduction(cases, params):
-    """{case: {output: peak / peak of the reference}} with the first fixed-base case as the
-    reference, for every peak both have and the reference's is not zero; None without a
-    fixed-base case."""
+    """{case: {output or quantity: peak / peak of the reference}} with the first fixed-base
+    case as the reference, for every peak both have and the reference's is not zero (also the
+    drift, deformation and V/W); None without a fixed-base case."""
     ref = next((name for name in cases if params[name]["fixed_base"]), None)
     if ref is None:
         return None
+    def peaks(entry):  # the output peaks, then the engineering quantities' peaks
+        return {**{o: pk["peak"] for o, pk in entry["peaks"].items()},
+                **{q: v["peak"] for q, v in entry.get("engineering", {}).items()}}
     out = {"reference": ref}
+    reference = peaks(cases[ref])
     for name, entry in cases.items():
-        if name == ref:
-            continue
-        out[name] = {o: pk["peak"] / cases[ref]["peaks"][o]["peak"]
-                     for o, pk in entry["peaks"].items()
-                     if o in cases[ref]["peaks"] and cases[ref]["peaks"][o]["peak"] != 0.0}
+        if name != ref:
+            out[name] = {o: v / reference[o] for o, v in peaks(entry).items()
+                         if reference.get(o, 0.0) != 0.0}
     return out
 
 

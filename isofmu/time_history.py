@@ -126,7 +126,7 @@ def write(scenario, out_dir, result, summary):
         entry["extremes"] = {o: dict(engineering.extremes(times, s[o]), unit=OUTPUT_UNITS[o])
                              for o in scenario.outputs}
         entry["fmu_running_peaks"] = {o: float(s[o][-1]) for o in PEAK_OUTPUTS}
-        entry["engineering"] = engineering.coefficients(times, s, case.params)
+        entry["engineering"] = engineering.quantities(times, s, case.params)
         entry["modal"] = engineering.modal(case.params)
         columns = [times] + [s[o] for o in scenario.outputs]
         names = ["time [s]"] + [_label(o) for o in scenario.outputs]

@@ -179,8 +179,13 @@ def test_engineering_quantities_from_the_case_histories(run):
     ratios = summary["reduction"]
     assert ratios["reference"] == "fixed base"
     peaks = summary["cases"]
-    for o, r in ratios["isolated"].items():
-        assert r == peaks["isolated"]["peaks"][o]["peak"] / peaks["fixed base"]["peaks"][o]["peak"]
+    for o in peaks["isolated"]["peaks"]:
+        if o != "base.displacement":
+            assert ratios["isolated"][o] == (peaks["isolated"]["peaks"][o]["peak"] /
+                                             peaks["fixed base"]["peaks"][o]["peak"])
+    assert ratios["isolated"]["structure.drift"] == pytest.approx(
+        peaks["isolated"]["engineering"]["structure.drift"]["peak"] /
+        peaks["fixed base"]["engineering"]["structure.drift"]["peak"], rel=1e-15)
     assert "base.displacement" not in ratios["isolated"]  # zero with a fixed base
     assert 0.2 < ratios["isolated"]["structure.acceleration"] < 0.3  # sec. 22.3.4: ~1/4
 
@@ -260,3 +265,22 @@ def test_a_case_named_like_another_cases_spectra_file_is_refused(tmp_path, fmu_p
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "spectra_x.csv" in err[0], err
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("case,fixed_base", [("isolated", False), ("fixed base", True)])
+def test_drift_and_deformation_extremes(run, elcentro_scaled, case, fixed_base):
+    """The storey drift x_s - x_b and the equipment's deformation x_e - x_s in summary.json
+    against scipy's expm response of eq. 22.11 to the interpolated record."""
+    from reference import foh_response, mck
+    _, summary = run
+    _, a = elcentro_scaled
+    x = foh_response(*mck(fixed_base=fixed_base), a, 0.02)[0]
+    drift = x[:, 1] - (0.0 if fixed_base else x[:, 2])
+    deformation = x[:, 0] - x[:, 1]
+    eng = summary["cases"][case]["engineering"]
+    for name, y in (("structure.drift", drift), ("equipment.deformation", deformation)):
+        scale = np.max(np.abs(y))
+        assert eng[name]["max"] == pytest.approx(y.max(), abs=1e-9 * scale)
+        assert eng[name]["min"] == pytest.approx(y.min(), abs=1e-9 * scale)
+        assert eng[name]["peak"] == pytest.approx(scale, rel=1e-9)
+        assert eng[name]["unit"] == "m"
