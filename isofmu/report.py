@@ -294,25 +294,40 @@ def _engineering(summary, units):
              "x<sub>b</sub>, equipment deformation x<sub>e</sub> − x<sub>s</sub> (the mounting's "
              "stretch); V/W is the base shear over the weight above the base mat, the bearing "
              "force over the weight it carries.</p>"]
+    reduction = summary.get("reduction") or {}
+    ref = reduction.get("reference")
+    ratios = {"base_shear_coefficient": "Base shear coefficient V/W",
+              "bearing_force_over_weight": "Bearing force / weight"}
     for cname, c in cases.items():
+        ratio = reduction.get(cname) if cname != ref else None
         rows = []
-        for o, x in c.get("extremes", {}).items():
-            if not (x.get("max") or x.get("min")):
+        # the outputs' extremes, then the engineering quantities (drift, deformation, V/W,
+        # F_b/W: whatever the summary has), skipping what the case does not have
+        quantities = list(c.get("extremes", {}).items()) + \
+            [(k, x) for k, x in c.get("engineering", {}).items()
+             if k not in c.get("extremes", {})]
+        for key, x in quantities:
+            if not isinstance(x, dict) or not (x.get("max") or x.get("min")):
                 continue  # a fixed base has no base-mat motion or bearing force
-            rows.append((label(o, x["unit"], units),
-                         Raw(f"{_q(units, x['max'], x['unit'])} at {x['max_time_s']:.2f} s"),
-                         Raw(f"{_q(units, x['min'], x['unit'])} at {x['min_time_s']:.2f} s")))
-        for key, text in (("base_shear_coefficient", "Base shear coefficient V/W [1]"),
-                          ("bearing_force_over_weight", "Bearing force / weight [1]")):
-            x = c.get("engineering", {}).get(key)
-            if x and (x.get("max") or x.get("min")):
-                if x.get("description"):  # what it is over what: the summary says
-                    text = f"{text}: {x['description'].split(': ', 1)[-1]}"
-                rows.append((text, f"{number(x['max'])} at {x['max_time_s']:.2f} s",
-                             f"{number(x['min'])} at {x['min_time_s']:.2f} s"))
+            if key in ratios or "." not in key:  # a ratio of forces: no unit
+                text = f"{ratios.get(key, key.replace('_', ' '))} [1]"
+                hi, lo = number(x["max"]), number(x["min"])
+            else:
+                text = label(key, x["unit"], units)
+                hi, lo = _q(units, x["max"], x["unit"]), _q(units, x["min"], x["unit"])
+            if key in c.get("engineering", {}) and x.get("description"):
+                text += f": {x['description'].split(': ', 1)[-1]}"  # what over what
+            row = [text, Raw(f"{hi} at {x['max_time_s']:.2f} s"),
+                   Raw(f"{lo} at {x['min_time_s']:.2f} s")]
+            if ratio is not None:
+                r = ratio.get(key)
+                row.append("—" if r is None or not math.isfinite(r) else f"{r:.3f}")
+            rows.append(row)
         if rows:
+            header = ["quantity", "maximum", "minimum"] + \
+                ([f"peak / {ref}'s"] if ratio is not None else [])
             parts += [f"<h3>{_e(cname)}</h3>",
-                      _table(["quantity", "maximum", "minimum"], rows, numeric={1, 2})]
+                      _table(header, rows, numeric=set(range(1, len(header))))]
     return parts
 
 

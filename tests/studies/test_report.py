@@ -296,3 +296,31 @@ def test_names_are_shown_as_written(tmp_path, fmu_path):
     assert "&lt;b&gt;bold&lt;/b&gt; $1" in text and "fixed &amp; &lt;script&gt;" in text
     assert "<title>&lt;i&gt;not markup&lt;/i&gt; &amp; $x$</title>" in text
     assert len(list(out.glob("*.svg"))) >= 5
+
+
+def test_the_engineering_quantities_are_the_references(run, elcentro_scaled):
+    """Signed extremes of the storey drift x_s - x_b and of V/W = V / ((m_s + m_e) g) of the
+    isolated case, from scipy's response, with their times and the isolated/fixed ratio."""
+    out, _ = run
+    page = Page((out / "report.html").read_text("utf-8"))
+    isolated = next(t for t in page.tables if t[0][:3] == ["quantity", "maximum", "minimum"])
+    rows = {r[0].split(" [")[0]: r[1:] for r in isolated[1:]}
+    t = elcentro_scaled[0]
+    refs = {}
+    for fixed in (False, True):
+        M, K, C = mck(fixed_base=fixed)
+        x, v, _ = foh_response(M, K, C, elcentro_scaled[1], 0.02)
+        drift = x[:, 1] - (0 if fixed else x[:, 2])
+        k_s, c_s = TABLE_22_2["structure.stiffness"], TABLE_22_2["structure.damping"]
+        shear = k_s * drift + c_s * (v[:, 1] - (0 if fixed else v[:, 2]))
+        weight = (TABLE_22_2["structure.mass"] + TABLE_22_2["equipment.mass"]) * 9.80665
+        refs[fixed] = {"Structure drift (relative to the base mat)": drift,
+                       "Base shear coefficient V/W": shear / weight}
+    for name, series in refs[False].items():
+        hi, lo = rows[name][0], rows[name][1]
+        assert value(hi) == pytest.approx(series.max(), rel=1e-4), name
+        assert value(lo) == pytest.approx(series.min(), rel=1e-4), name
+        assert hi.endswith(f"at {t[np.argmax(series)]:.2f} s") and \
+            lo.endswith(f"at {t[np.argmin(series)]:.2f} s"), name
+        ratio = np.max(np.abs(series)) / np.max(np.abs(refs[True][name]))
+        assert value(rows[name][2]) == pytest.approx(ratio, abs=1e-3), name
