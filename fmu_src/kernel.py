@@ -25,7 +25,8 @@ The fixed-base variant (eq. 22.14) keeps the six-entry state with x_b = v_b = 0 
 
 import math
 
-from .structure_interface import DEFAULTS, EXACT, INTEGRATORS, MASSES, NEWMARK, OUTPUT_NAMES, PHYSICAL
+from .structure_interface import (DEFAULTS, EXACT, INTEGRATORS, MASSES, NEWMARK,
+                                  OUTPUT_NAMES, PHYSICAL)
 
 N_OUTPUTS = len(OUTPUT_NAMES)
 N_STATE = 6
@@ -71,6 +72,8 @@ def validate(p):
         if 2.0 * b < g:
             raise ParameterError("newmark_beta", b, f">= gamma/2 = {g / 2!r} (unconditional "
                                  "stability: 2 beta >= gamma >= 1/2)")
+    from . import bearings  # (imports this module: bound late)
+    bearings.validate(p)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -353,7 +356,7 @@ def make_stepper(phi, ga, gr, rows, direct, substeps, h):
     db = direct[2]
     # the time of each substep's end within the step (the last one is h itself)
     ends = tuple(h * (j + 1) / substeps for j in range(substeps - 1)) + (h,)
-    end = N_OUTPUTS
+    end = OUTPUT_NAMES.index("base.peak_displacement") + 1  # (the bearing's own outputs stay 0)
 
     def step(buf, off, ag, r):
         xe, xs, xb, ve, vs, vb = buf[off:off + 6]
@@ -407,6 +410,8 @@ class Kernel:
         p.update(params)
         validate(p)
         self.params = p
+        from . import bearings
+        self._nonlinear = bearings.is_nonlinear(p)
         self._rows, self._direct = output_rows(p)
         self._cache = []  # [(h, stepper)], most recent first
         self.h, self.h_tol, self.step = math.nan, 0.0, None
@@ -422,8 +427,12 @@ class Kernel:
                 if i:
                     self._cache.insert(0, self._cache.pop(i))
                 return hc, st
-        phi, ga, gr = substep_map(self.params, h)
-        st = make_stepper(phi, ga, gr, self._rows, self._direct, self.params["substeps"], h)
+        if self._nonlinear:  # a hysteretic or sliding bearing (fmu_src/bearings.py)
+            from . import bearings
+            st = bearings.stepper(self.params, h)
+        else:  # the linear law: the exact LTI map, straight-line arithmetic
+            phi, ga, gr = substep_map(self.params, h)
+            st = make_stepper(phi, ga, gr, self._rows, self._direct, self.params["substeps"], h)
         self._cache.insert(0, (h, st))
         del self._cache[self.CACHE_SIZE:]
         return h, st

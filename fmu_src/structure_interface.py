@@ -18,6 +18,10 @@ DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": 53.76, "stepSize": 0.02}
 
 EXACT, NEWMARK = 1, 2
 INTEGRATORS = {EXACT: "exact", NEWMARK: "newmark"}
+#: bearing laws (fmu_src/bearings.py); the linear elastomeric bearing of eq. 22.11 is the default
+LINEAR, BILINEAR, SLIDING, PENDULUM = 1, 2, 3, 4
+BEARING_LAWS = {LINEAR: "linear", BILINEAR: "bilinear", SLIDING: "sliding",
+                PENDULUM: "friction pendulum"}
 
 _MASS = ("kg", "Mass")
 _STIFFNESS = ("N/m", "TranslationalSpringConstant")
@@ -67,6 +71,25 @@ VARIABLES = (
               "acceleration)", *_RATIO),
     parameter("substeps", 1, "internal steps per communication step (peaks are tracked at "
               "each)", type=INTEGER, min=1, max=10_000),
+    # -- the bearing law (fmu_src/bearings.py; beyond sec. 22.3, Table 22.1's mu) ---------------
+    parameter("bearing.model", LINEAR, "bearing law: 1 linear elastomeric, k_b x_b + c_b v_b "
+              "(eq. 22.11); 2 bilinear hysteretic (lead-rubber: initial stiffness "
+              "bearing.stiffness, yield force, post-yield ratio, kinematic hardening) + c_b v_b; "
+              "3 flat sliding (Coulomb friction mu W, W = (m_e + m_s + m_b) 9.80665 m/s2, "
+              "stick-slip) + c_b v_b; 4 friction pendulum (3 plus the restoring stiffness W/R)",
+              type=INTEGER, min=LINEAR, max=PENDULUM),
+    parameter("bearing.yield_force", 2.0e5, "F_y: yield force of the bilinear bearing (law 2)",
+              *_FORCE, min=0.0),
+    parameter("bearing.post_yield_ratio", 0.1, "alpha: post-yield stiffness over the initial "
+              "stiffness, in [0, 1] (law 2; 1: the linear bearing)", *_RATIO, min=0.0, max=1.0),
+    parameter("bearing.friction_coefficient", 0.05, "mu: friction coefficient of the sliding "
+              "surface (laws 3, 4; Table 22.1)", *_RATIO, min=0.0),
+    parameter("bearing.radius", 1.6, "R: radius of the friction pendulum's concave surface "
+              "(law 4; restoring stiffness W/R, period 2 pi sqrt(R/g))", *_LENGTH, min=0.0),
+    _physical("bearing.stick_stiffness", 0.0, _STIFFNESS,
+              "k_p: stiffness of the sliding bearings while stuck (laws 3, 4; as OpenSees' "
+              "ElasticPP); 0: rigid stick, the base moves with the ground (exact integrator "
+              "only)"),
     # -- outputs, in the order the kernel's stepper writes them ---------------------------------
     output("equipment.displacement", *_LENGTH,
            "x_e: equipment displacement relative to the ground"),
@@ -100,6 +123,16 @@ VARIABLES = (
            "max |a_b| over every communication point and internal substep so far"),
     output("base.peak_displacement", *_LENGTH,
            "max |x_b| over every communication point and internal substep so far"),
+    output("bearing.plastic_displacement", *_LENGTH,
+           "x_p: plastic offset of the bearing's yielding element (law 2: the elastic-plastic "
+           "part's force is (1 - alpha) k_1 (x_b - x_p); laws 3, 4: where the bearing last "
+           "stuck, x_b - F/k_p; 0 for the linear law)"),
+    output("bearing.slip_state", *_RATIO,
+           "+1 / -1: the bearing yields or slides in the positive / negative direction; 0: "
+           "elastic or stuck (always 0 for the linear law)"),
+    output("bearing.dissipated_energy", "J", "Energy",
+           "energy dissipated by yielding or friction so far, the integral of F_p |dx_p| "
+           "(the viscous c_b v_b^2 excluded; 0 for the linear law)"),
     # -- calculated parameters, in the order kernel.calculated_parameters returns them ----------
     calculated("natural_frequency[1]", *_FREQUENCY, "omega_1: lowest undamped natural "
                "frequency, K phi = omega^2 M phi (eq. 22.12)", _MASS_STIFFNESS + ("fixed_base",),

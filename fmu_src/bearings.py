@@ -1,0 +1,486 @@
+"""Hysteretic and sliding bearing laws, and the steppers that integrate the structure on them.
+
+Standard library only (ships inside the FMU). The bearing force F_b(x_b, v_b, history) replaces
+k_b x_b + c_b v_b in the base row of eq. 22.11:
+
+    m_b x_b'' + c_s (v_b - v_s) + k_s (x_b - x_s) + F_b = -m_b a_g
+
+Every law here is one material (OpenSees' element/material split): a linear spring k_lin and
+the bearing's dashpot c_b in parallel with one elastic-perfectly-plastic (EPP) element of
+stiffness k_p and strength F_p, whose force is F_p = k_p (x_b - x_p) while elastic (|F| < F_p)
+and +-F_p while yielding or sliding (x_p, the plastic offset, then follows x_b):
+
+* bilinear (lead-rubber, kinematic hardening): k_lin = alpha k_1, k_p = (1 - alpha) k_1,
+  F_p = (1 - alpha) F_y: the elastic range 2 F_y travels with the loop;
+* flat sliding (Coulomb, Table 22.1's mu): k_lin = 0, F_p = mu W, W = (m_e + m_s + m_b) g;
+* friction pendulum: k_lin = W / R, F_p = mu W.
+
+The EPP's stick stiffness k_p of the sliding laws is ``bearing.stick_stiffness``; 0 means a rigid
+stick (true stick-slip: while stuck v_b = 0 and the base moves with the ground, the friction
+force being whatever equilibrium asks, |F| <= mu W).
+
+Exact integrator (integrator 1): between events the system is linear time-invariant with a
+constant extra force on the base (elastic: -k_p x_p; yielding/sliding: +-F_p; rigid stick: the
+base rows removed), so each segment is the exact exponential of the augmented state
+w = (z, a_g, r, F0): the same matrix exponential as the linear model (kernel.expm), cached per
+substep for each mode. The step is cut into substeps no longer than 1 / rho (rho the balanced
+norm of the stiffest mode's state matrix, i.e. under a sixth of the fastest period); the event
+functions (|F| = F_p: yield or slip; v_b = 0: unload or stop) are checked at each substep end,
+and when one has changed sign the substep is redone with the Taylor polynomial of the
+trajectory (degree 30, exact to round-off at rho tau <= 1), the event located by bisection on
+that polynomial to 1e-12 of the communication step, the mode switched there and the rest of
+the substep integrated in the new mode. What is approximated: an event pair (a crossing and
+its return) within one substep is missed; at an event the state is projected to the event
+surface (v_b = 0 set exactly at a stop, F = +-F_p at yield), an error of the location
+tolerance's order. Dissipated energy F_p |dx_p| is summed exactly per segment.
+
+Newmark-beta (integrator 2): the textbook recurrence with the EPP force by return mapping and
+Newton iterations on the end-of-step equilibrium (consistent tangent: k_p elastic, 0 plastic),
+as OpenSees' Newmark + Newton with the same materials. A rigid stick has no stiffness for it:
+refused at validation.
+"""
+
+import math
+
+from .kernel import N_OUTPUTS, ParameterError, _balance, _finite, expm, matrices, output_rows
+from .structure_interface import (BEARING_LAWS, BILINEAR, LINEAR, NEWMARK, OUTPUT_NAMES,
+                                  PENDULUM, SLIDING)
+
+#: standard gravity (m/s2), for the weight W = (m_e + m_s + m_b) g the sliding bearings carry
+GRAVITY = 9.80665
+#: the Taylor degree of a segment's trajectory (rho tau <= 1: remainder below 1 / 31!)
+_DEGREE = 30
+#: event location: bisection down to this fraction of the communication step
+_EVENT_TOL = 1e-12
+#: events in one substep beyond this count mean chatter: the step is discarded
+_MAX_EVENTS = 200
+
+_I_XP = OUTPUT_NAMES.index("bearing.plastic_displacement")
+_I_MODE = OUTPUT_NAMES.index("bearing.slip_state")
+_I_ENERGY = OUTPUT_NAMES.index("bearing.dissipated_energy")
+#: where _write puts what follows the state, by name (the table's order is not assumed)
+_WRITTEN = tuple(OUTPUT_NAMES.index(name) for name in (
+    "equipment.acceleration", "structure.acceleration", "base.acceleration",
+    "structure.base_shear", "bearing.force", "equipment.peak_acceleration",
+    "structure.peak_acceleration", "base.peak_acceleration", "base.peak_displacement",
+    "bearing.plastic_displacement", "bearing.slip_state", "bearing.dissipated_energy"))
+_XB, _VB = 2, 5  # base displacement and velocity in the state
+
+
+def weight(p):
+    """W = (m_e + m_s + m_b) g: the weight the bearings carry (N)."""
+    return (p["equipment.mass"] + p["structure.mass"] + p["base.mass"]) * GRAVITY
+
+
+def is_nonlinear(p):
+    """Whether the parameters ask for a nonlinear bearing (a fixed base has no bearing)."""
+    return p["bearing.model"] != LINEAR and not p["fixed_base"]
+
+
+def element(p):
+    """(k_lin, k_p, F_p) of the law: the linear spring and the EPP element (k_p = inf: rigid)."""
+    model, k_1 = p["bearing.model"], p["bearing.stiffness"]
+    if model == BILINEAR:
+        alpha = p["bearing.post_yield_ratio"]
+        return alpha * k_1, (1.0 - alpha) * k_1, (1.0 - alpha) * p["bearing.yield_force"]
+    stick = p["bearing.stick_stiffness"] or math.inf
+    k_lin = weight(p) / p["bearing.radius"] if model == PENDULUM else 0.0
+    return k_lin, stick, p["bearing.friction_coefficient"] * weight(p)
+
+
+def validate(p):
+    """Raise ParameterError for the first bearing parameter the chosen law cannot run with
+    (the generic checks, finite and non-negative stiffnesses, are kernel.validate's)."""
+    model = p["bearing.model"]
+    if isinstance(model, bool) or model not in BEARING_LAWS:
+        laws = ", ".join(f"{k} ({v})" for k, v in BEARING_LAWS.items())
+        raise ParameterError("bearing.model", model, f"one of {laws}")
+    if model == LINEAR:
+        return
+    checks = {BILINEAR: (("bearing.yield_force", "positive", lambda x: x > 0.0),
+                         ("bearing.post_yield_ratio", "in [0, 1]", lambda x: 0.0 <= x <= 1.0)),
+              SLIDING: (("bearing.friction_coefficient", ">= 0", lambda x: x >= 0.0),),
+              PENDULUM: (("bearing.friction_coefficient", ">= 0", lambda x: x >= 0.0),
+                         ("bearing.radius", "positive", lambda x: x > 0.0))}[model]
+    for name, requirement, ok in checks:
+        x = p[name]
+        if not _finite(x):
+            raise ParameterError(name, x, "a finite number")
+        if not ok(x):
+            raise ParameterError(name, x, requirement)
+    if model == BILINEAR and not p["bearing.stiffness"] > 0.0:
+        raise ParameterError("bearing.stiffness", p["bearing.stiffness"],
+                             "positive for the bilinear law (its initial stiffness k_1)")
+    if (model in (SLIDING, PENDULUM) and p["integrator"] == NEWMARK
+            and p["bearing.stick_stiffness"] == 0.0 and p["bearing.friction_coefficient"] > 0):
+        raise ParameterError("bearing.stick_stiffness", 0.0,
+                             "positive with integrator 2 (Newmark-beta has no tangent for a "
+                             "rigid stick; the exact integrator 1 takes 0)")
+
+
+def _write(buf, off, z, values):
+    """Write the state z and the other outputs (in _WRITTEN's order) into buf at off: True, or
+    False and nothing written if one is not finite."""
+    out = buf[off:off + N_OUTPUTS]
+    out[:6] = z
+    for i, x in zip(_WRITTEN, values):
+        out[i] = float(x)
+    if not all(x - x == 0.0 for x in out):
+        return False
+    buf[off:off + N_OUTPUTS] = out
+    return True
+
+
+# ----------------------------------------------------------------------------------------------
+# Small helpers on lists
+# ----------------------------------------------------------------------------------------------
+
+def _matvec(a, w):
+    return [sum(x * y for x, y in zip(row, w)) for row in a]
+
+
+def _horner(coeffs, t):
+    s = 0.0
+    for c in reversed(coeffs):
+        s = s * t + c
+    return s
+
+
+# ----------------------------------------------------------------------------------------------
+# The material: modes and the augmented state matrices of each
+# ----------------------------------------------------------------------------------------------
+
+class Material:
+    """The EPP element and linear spring of one law on the structure of one parameter set.
+
+    Modes: 0 elastic (finite k_p) or stuck (rigid), +-1 yielding/sliding in that direction.
+    ``aug[stick]`` is the 9 x 9 matrix of w' = Aug w for w = (z, a_g, r, F0): F0 the constant
+    part of the EPP force (elastic: -k_p x_p, the k_p x_b part is in the stiffness; slipping:
+    +-F_p; rigid stick: unused, the base rows are zero so x_b stays put and v_b = 0).
+    """
+
+    def __init__(self, p):
+        self.k_lin, self.k_p, self.f_p = element(p)
+        self.rigid = math.isinf(self.k_p)
+        self.c_b = p["bearing.damping"]
+        self.m_b = p["base.mass"]
+        self.k_s, self.c_s = p["structure.stiffness"], p["structure.damping"]
+        #: no strength: the element never sticks (mu = 0, alpha = 1): always "slipping" at 0
+        self.free = self.f_p == 0.0
+        self.aug = {True: self._aug(p, stick=True), False: self._aug(p, stick=False)}
+        rho = 0.0
+        for a in self.aug.values():
+            bal, _ = _balance([row[:6] for row in a[:6]])
+            rho = max(rho, max(sum(abs(x) for x in col) for col in zip(*bal)))
+        self.rho = rho
+
+    def _aug(self, p, stick):
+        q = dict(p, **{"bearing.stiffness": self.k_lin, "fixed_base": False})
+        m, k, c = matrices(q)
+        if stick and not self.rigid:
+            k[2][2] += self.k_p
+        a = [[0.0] * 9 for _ in range(9)]
+        for i in range(3):
+            a[i][3 + i] = 1.0
+            if stick and self.rigid and i == 2:
+                continue  # stuck: v_b' = 0
+            for j in range(3):
+                a[3 + i][j] = -k[i][j] / m[i]
+                a[3 + i][3 + j] = -c[i][j] / m[i]
+            a[3 + i][6] = -1.0
+        if not (stick and self.rigid):
+            a[5][8] = -1.0 / m[2]  # the constant force F0 acts on the base
+        a[6][7] = 1.0  # a_g' = r
+        return a
+
+    def constant(self, mode, x_p):
+        """F0 of the mode: the EPP force's part the stiffness does not carry."""
+        if mode:
+            return mode * self.f_p
+        return 0.0 if self.rigid else -self.k_p * x_p
+
+    def stick_force(self, w):
+        """The EPP force equilibrium asks for while the base is held (rigid stick): the base
+        row with x_b'' = 0 (v_b = 0)."""
+        return (-self.m_b * w[6] + self.k_s * (w[1] - w[2]) + self.c_s * (w[4] - w[5])
+                - self.k_lin * w[2] - self.c_b * w[5])
+
+    def epp_force(self, mode, w, x_p):
+        if mode:
+            return mode * self.f_p
+        if self.rigid:
+            return self.stick_force(w)
+        return self.k_p * (w[_XB] - x_p)
+
+    def events(self, mode):
+        """Event functions g(w) (linear in w, valid while all are >= 0) of the mode, as rows."""
+        if mode:
+            row = [0.0] * 9
+            row[_VB] = float(mode)
+            return [row]
+        if self.rigid:  # F_p -+ F_req >= 0
+            f = [0.0, self.k_s, -self.k_s - self.k_lin, 0.0, self.c_s, -self.c_s - self.c_b,
+                 -self.m_b, 0.0, 0.0]
+        else:  # F_p -+ (k_p x_b + F0) >= 0
+            f = [0.0] * 9
+            f[_XB], f[8] = self.k_p, 1.0
+        return [[-s * x for x in f] for s in (1.0, -1.0)]
+
+    def offset(self, mode):
+        """The constant term of each event function (F_p for the force bounds)."""
+        return [0.0] if mode else [self.f_p, self.f_p]
+
+    def switch(self, mode, w, x_p):
+        """The mode after an event of ``mode`` at w (a mode's event has just turned negative),
+        with the state projected onto the event surface: (mode, w, x_p)."""
+        w = list(w)
+        if mode:  # v_b has reached zero: stop, or reverse
+            if self.rigid:
+                w[_VB] = 0.0
+                f = self.stick_force(w)
+                if abs(f) <= self.f_p:
+                    return 0, w, w[_XB]
+                return (1 if f > 0.0 else -1), w, w[_XB]
+            return 0, w, w[_XB] - mode * self.f_p / self.k_p  # unload elastically from +-F_p
+        f = self.stick_force(w) if self.rigid else self.k_p * (w[_XB] - x_p)
+        s = 1 if f > 0.0 else -1
+        return s, w, (w[_XB] if self.rigid else w[_XB] - s * self.f_p / self.k_p)
+
+
+# ----------------------------------------------------------------------------------------------
+# Exact (event-driven) stepper
+# ----------------------------------------------------------------------------------------------
+
+def _taylor(aug, w, tau_max):
+    """Coefficients d_k (k = 0.._DEGREE) of w(tau) = sum d_k tau^k = expm(tau Aug) w."""
+    d = [list(w)]
+    floor = 1e-20 * max(abs(x) for x in w)
+    for k in range(1, _DEGREE + 1):
+        nxt = [x / k for x in _matvec(aug, d[-1])]
+        d.append(nxt)
+        if max(abs(x) for x in nxt) * tau_max ** k <= floor:
+            break  # the remaining terms are below round-off
+    return d
+
+
+def _at(d, tau):
+    return [_horner([dk[i] for dk in d], tau) for i in range(len(d[0]))]
+
+
+def _first_event(d, rows, offsets, tau_end, tol):
+    """The earliest located event in (0, tau_end] of the trajectory d: (tau, index) or None.
+    A function that is negative at tau_end has crossed (each is >= 0 at the start, or 0 there
+    on entering the mode); bisection keeps g(lo) >= 0 > g(hi) and returns hi."""
+    best = None
+    for idx, (row, c0) in enumerate(zip(rows, offsets)):
+        coeffs = [sum(x * y for x, y in zip(row, dk)) for dk in d]
+        coeffs[0] += c0
+        if _horner(coeffs, tau_end) >= 0.0:
+            continue
+        lo, hi = 0.0, tau_end if best is None else best[0]
+        if best is not None and _horner(coeffs, hi) >= 0.0:
+            continue  # crosses only after the event already found
+        while hi - lo > tol:
+            mid = 0.5 * (lo + hi)
+            if _horner(coeffs, mid) >= 0.0:
+                lo = mid
+            else:
+                hi = mid
+        best = (hi, idx)
+    return best
+
+
+def _valid(rows, offsets, w):
+    return all(sum(x * y for x, y in zip(row, w)) + c0 >= 0.0 for row, c0 in zip(rows, offsets))
+
+
+def exact_stepper(p, h):
+    """step(buf, off, ag, r) for a nonlinear bearing, the exact event-driven integrator (see
+    the module docstring); the linear stepper's contract (True, or False and nothing written)."""
+    mat = Material(p)
+    n = p["substeps"] * max(1, math.ceil(mat.rho * h / p["substeps"]))
+    hs = h / n
+    maps = {}
+    for stick, a in mat.aug.items():
+        e = expm([[x * hs for x in row] for row in a])
+        maps[stick] = [row for row in e[:6]]
+    rows_out, _ = output_rows(dict(p, **{"bearing.stiffness": mat.k_lin}))
+    acc_e, acc_s, shear_row = rows_out[0], rows_out[1], rows_out[3]
+    k_lin, c_b, m_b, k_s, c_s = mat.k_lin, mat.c_b, mat.m_b, mat.k_s, mat.c_s
+    f_p, free, tol = mat.f_p, mat.free, _EVENT_TOL * h
+    ev = {m: (mat.events(m), mat.offset(m)) for m in (-1, 0, 1)}
+
+    def advance(z, mode, x_p, a0, r, tau, energy):
+        """One substep from state z in mode: (z, mode, x_p, energy) or None (chatter)."""
+        if free:  # no strength: the element carries nothing, no events, no dissipation
+            zn = _matvec(maps[False], list(z) + [a0, r, 0.0])
+            return zn, 0, zn[_XB], energy
+        w = list(z) + [a0, r, mat.constant(mode, x_p)]
+        zn = _matvec(maps[mode == 0], w)
+        rows, offs = ev[mode]
+        wn = zn + [a0 + r * tau, r, w[8]]
+        if _valid(rows, offs, wn):
+            if mode:
+                energy += f_p * mode * (zn[_XB] - z[_XB])
+                x_p = zn[_XB] - (0.0 if mat.rigid else mode * f_p / mat.k_p)
+            return zn, mode, x_p, energy
+        remaining = tau
+        for _ in range(_MAX_EVENTS):
+            d = _taylor(mat.aug[mode == 0], w, remaining)
+            found = _first_event(d, rows, offs, remaining, tol)
+            t = remaining if found is None else found[0]
+            wt = _at(d, t)
+            if mode:
+                energy += f_p * mode * (wt[_XB] - w[_XB])
+            if found is None:
+                if mode:
+                    x_p = wt[_XB] - (0.0 if mat.rigid else mode * f_p / mat.k_p)
+                return wt[:6], mode, x_p, energy
+            mode, wt, x_p = mat.switch(mode, wt, x_p)
+            wt[8] = mat.constant(mode, x_p)
+            rows, offs = ev[mode]
+            w, remaining = wt, remaining - t
+            if remaining <= 0.0:
+                return w[:6], mode, x_p, energy
+        return None
+
+    ends = tuple(h * (j + 1) / n for j in range(n - 1)) + (h,)
+    i_pk = OUTPUT_NAMES.index("equipment.peak_acceleration")
+
+    def step(buf, off, ag, r):
+        z = buf[off:off + 6]
+        pe, ps, pb, pd = buf[off + i_pk:off + i_pk + 4]
+        x_p, energy = buf[off + _I_XP], buf[off + _I_ENERGY]
+        m = buf[off + _I_MODE]
+        mode = 1 if m > 0.5 else (-1 if m < -0.5 else 0)
+        if free:
+            mode = 0
+        elif mode == 0 and mat.rigid:
+            z[_VB] = 0.0  # stuck means v_b = 0
+        start = 0.0
+        for tau in ends:
+            got = advance(z, mode, x_p, ag + r * start, r, tau - start, energy)
+            if got is None:
+                return False
+            z, mode, x_p, energy = got
+            start = tau
+            a = ag + r * tau
+            w = list(z) + [a, r, mat.constant(mode, x_p)]
+            f_b = k_lin * z[_XB] + c_b * z[_VB] + mat.epp_force(mode, w, x_p)
+            ae = sum(x * y for x, y in zip(acc_e, z))
+            as_ = sum(x * y for x, y in zip(acc_s, z))
+            ab = -(k_s * (z[_XB] - z[1]) + c_s * (z[_VB] - z[4]) + f_b) / m_b
+            pe, ps, pb = max(pe, abs(ae)), max(ps, abs(as_)), max(pb, abs(ab))
+            pd = max(pd, abs(z[_XB]))
+        shear = sum(x * y for x, y in zip(shear_row, z))
+        return _write(buf, off, z, (ae, as_, ab, shear, f_b, pe, ps, pb, pd, x_p, mode,
+                                    energy))
+
+    return step
+
+
+# ----------------------------------------------------------------------------------------------
+# Newmark-beta with Newton iterations
+# ----------------------------------------------------------------------------------------------
+
+def _solve3(a, b):
+    """Solve the 3 x 3 system a x = b (Cramer's rule is fine for a symmetric positive
+    definite effective stiffness)."""
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
+    det = (a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20)
+           + a02 * (a10 * a21 - a11 * a20))
+    b0, b1, b2 = b
+    x0 = (b0 * (a11 * a22 - a12 * a21) - a01 * (b1 * a22 - a12 * b2)
+          + a02 * (b1 * a21 - a11 * b2)) / det
+    x1 = (a00 * (b1 * a22 - a12 * b2) - b0 * (a10 * a22 - a12 * a20)
+          + a02 * (a10 * b2 - b1 * a20)) / det
+    x2 = (a00 * (a11 * b2 - b1 * a21) - a01 * (a10 * b2 - b1 * a20)
+          + b0 * (a10 * a21 - a11 * a20)) / det
+    return [x0, x1, x2]
+
+
+def newmark_stepper(p, h):
+    """step(buf, off, ag, r) for a nonlinear bearing by Newmark-beta with Newton iterations
+    (the EPP element's return mapping, its consistent tangent); equilibrium at t_n gives the
+    starting acceleration, the load at t_{n+1} is -M r (a_n + r h), as the linear Newmark."""
+    k_lin, k_p, f_p = element(p)
+    q = dict(p, **{"bearing.stiffness": k_lin, "fixed_base": False})
+    m, k, c = matrices(q)
+    rows_out, _ = output_rows(q)
+    acc_e, acc_s, shear_row = rows_out[0], rows_out[1], rows_out[3]
+    g, be = p["newmark_gamma"], p["newmark_beta"]
+    n = p["substeps"]
+    hs = h / n
+    c0, c1 = 1.0 / (be * hs * hs), g / (be * hs)
+    keff = [[(m[i] if i == j else 0.0) * c0 + c[i][j] * c1 + k[i][j] for j in range(3)]
+            for i in range(3)]
+    k_s, c_s, m_b, c_b = p["structure.stiffness"], p["structure.damping"], m[2], p["bearing.damping"]
+    inert = f_p == 0.0 or k_p == 0.0
+    i_pk = OUTPUT_NAMES.index("equipment.peak_acceleration")
+    ends = tuple(h * (j + 1) / n for j in range(n - 1)) + (h,)
+
+    def epp(x_b, x_p):
+        """(force, tangent, x_p) by return mapping from the committed x_p."""
+        if inert:
+            return 0.0, 0.0, x_p
+        trial = k_p * (x_b - x_p)
+        if trial > f_p:
+            return f_p, 0.0, x_b - f_p / k_p
+        if trial < -f_p:
+            return -f_p, 0.0, x_b + f_p / k_p
+        return trial, k_p, x_p
+
+    def step(buf, off, ag, r):
+        x, v = buf[off:off + 3], buf[off + 3:off + 6]
+        pe, ps, pb, pd = buf[off + i_pk:off + i_pk + 4]
+        x_p, energy = buf[off + _I_XP], buf[off + _I_ENERGY]
+        mode = 0
+        start = 0.0
+        for tau in ends:
+            a_start, a_end = ag + r * start, ag + r * tau
+            f_n = epp(x[2], x_p)[0]
+            acc = [(-m[i] * a_start - sum(c[i][j] * v[j] + k[i][j] * x[j] for j in range(3))
+                    - (f_n if i == 2 else 0.0)) / m[i] for i in range(3)]
+            xt = [x[i] + hs * v[i] + (0.5 - be) * hs * hs * acc[i] for i in range(3)]
+            vt = [v[i] + (1.0 - g) * hs * acc[i] for i in range(3)]
+            x1 = list(x)
+            for _ in range(50):
+                a1 = [c0 * (x1[i] - xt[i]) for i in range(3)]
+                v1 = [vt[i] + g * hs * a1[i] for i in range(3)]
+                f, kt, xp1 = epp(x1[2], x_p)
+                res = [m[i] * (a1[i] + a_end) + sum(c[i][j] * v1[j] + k[i][j] * x1[j]
+                                                    for j in range(3)) + (f if i == 2 else 0.0)
+                       for i in range(3)]
+                jac = [row[:] for row in keff]
+                jac[2][2] += kt
+                dx = _solve3(jac, [-x for x in res])
+                x1 = [x1[i] + dx[i] for i in range(3)]
+                if max(abs(d) for d in dx) <= 1e-14 * (1.0 + max(abs(y) for y in x1)):
+                    break
+            a1 = [c0 * (x1[i] - xt[i]) for i in range(3)]
+            v1 = [vt[i] + g * hs * a1[i] for i in range(3)]
+            f, _, xp1 = epp(x1[2], x_p)
+            if xp1 != x_p:
+                energy += abs(f) * abs(xp1 - x_p)
+                mode = 1 if xp1 > x_p else -1
+            else:
+                mode = 0
+            x, v, x_p = x1, v1, xp1
+            start = tau
+            z = x + v
+            f_b = k_lin * x[2] + c_b * v[2] + f
+            ae = sum(cc * y for cc, y in zip(acc_e, z))
+            as_ = sum(cc * y for cc, y in zip(acc_s, z))
+            ab = -(k_s * (x[2] - x[1]) + c_s * (v[2] - v[1]) + f_b) / m_b
+            pe, ps, pb = max(pe, abs(ae)), max(ps, abs(as_)), max(pb, abs(ab))
+            pd = max(pd, abs(x[2]))
+        shear = sum(cc * y for cc, y in zip(shear_row, z))
+        return _write(buf, off, z, (ae, as_, ab, shear, f_b, pe, ps, pb, pd, x_p, mode,
+                                    energy))
+
+    return step
+
+
+def stepper(p, h):
+    """The nonlinear stepper of the parameters' integrator for communication step h."""
+    return newmark_stepper(p, h) if p["integrator"] == NEWMARK else exact_stepper(p, h)
