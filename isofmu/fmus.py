@@ -111,7 +111,7 @@ def _source_extras():
 
 STRUCTURE = FmuDescription(
     key="structure", interface="structure_interface", glue="structure_fmu",
-    modules=("kernel",), documentation="structure.html.in",
+    modules=("kernel", "bearings"), documentation="structure.html.in",
     guid_namespace=uuid.UUID("5b0e6a4e-3c1f-4d0b-9a51-0d1f6c2a7e10"))
 
 SOURCE = FmuDescription(

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import expect, output
+from . import expect, hysteresis, output
 from .model import OUTPUT_UNITS, PEAK_OUTPUTS
 from .motion import input_at, step_inputs
 from .scenario import ScenarioError
@@ -103,7 +103,7 @@ def write(scenario, out_dir, result, summary):
         names = ["time [s]"] + [_label(o) for o in scenario.outputs]
         files.append(output.write_csv(out_dir / f"{output.file_name(case.name)}.csv", columns,
                                       names))
-    return files
+    return files + hysteresis.write(scenario, out_dir, result, summary)  # bearing loops
 
 
 def ground_motion_title(info):

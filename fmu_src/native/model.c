@@ -86,6 +86,11 @@ int model_validate(const double *r, const int *i, char *msg, size_t size) {
         if (is_mass(vr) ? !(x > 0.0) : x < 0.0)
             return fail_real(msg, size, vr, x, is_mass(vr) ? "positive" : "non-negative");
     }
+    if (i[VR_BEARING_MODEL] != MODEL_LINEAR) {  /* (fmi2SetInteger refuses it first) */
+        snprintf(text, sizeof text, "%d", i[VR_BEARING_MODEL]);
+        return fail(msg, size, VR_BEARING_MODEL, text, "1 (linear) in the native FMU; the "
+                    "nonlinear laws run in IsolatedStructureEquipment.fmu");
+    }
     if (i[VR_INTEGRATOR] != MODEL_EXACT && i[VR_INTEGRATOR] != MODEL_NEWMARK) {
         snprintf(text, sizeof text, "%d", i[VR_INTEGRATOR]);
         return fail(msg, size, VR_INTEGRATOR, text, "1 (exact) or 2 (Newmark-beta)");

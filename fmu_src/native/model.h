@@ -21,6 +21,7 @@
 #define MODEL_RTOL_STEP 1e-9
 #define MODEL_EXACT 1
 #define MODEL_NEWMARK 2
+#define MODEL_LINEAR 1  /* bearing.model: the only law of the native FMU */
 
 /* One (sub)step for the input a_g(t_n + tau) = a + r tau: z' = phi z + ga a + gr r. */
 typedef struct {

@@ -78,6 +78,9 @@ def test_interface_names_units_and_causalities(md):
         "base.peak_displacement": ("output", "continuous", "m"),
         "natural_frequency[3]": ("calculatedParameter", "fixed", "rad/s"),
         "critical_frequency_ratio": ("calculatedParameter", "fixed", "1"),
+        "bearing.yield_force": ("parameter", "fixed", "N"),
+        "bearing.radius": ("parameter", "fixed", "m"),
+        "bearing.dissipated_energy": ("output", "continuous", "J"),
     }
     for name, (causality, variability, unit) in expect.items():
         sv = svs[name]
@@ -86,8 +89,9 @@ def test_interface_names_units_and_causalities(md):
     assert svs["fixed_base"].find("Boolean").get("start") == "false"
     assert svs["integrator"].find("Integer").get("start") == "1"
     assert svs["substeps"].find("Integer").get("start") == "1"
+    assert svs["bearing.model"].find("Integer").get("start") == "1"  # linear: eq. 22.11
     outputs = [n for n, s in svs.items() if s.get("causality") == "output"]
-    assert len(outputs) == 15 and outputs == list(OUTPUT_NAMES)  # every output, in order
+    assert len(outputs) == 18 and outputs == list(OUTPUT_NAMES)  # every output, in order
 
 
 def test_model_structure_is_complete_and_outputs_have_no_direct_feedthrough(md):

@@ -88,6 +88,7 @@ def test_far_from_table_22_2_the_states_agree_to_ulps_and_accelerations_to_cance
     py, native = runners
     ref = run(py, params, accel, np.zeros(2), [0.0625] * 2)
     got = run(native, params, accel, np.zeros(2), [0.0625] * 2)
-    rel = np.max(np.abs(got - ref), axis=0) / np.max(np.abs(ref), axis=0)
+    peak = np.max(np.abs(ref), axis=0)  # (0 for the outputs of a nonlinear bearing: exact there)
+    rel = np.max(np.abs(got - ref), axis=0) / np.where(peak > 0, peak, 1.0)
     assert np.all(rel[:6] <= 1e-14), rel  # the state
     assert np.all(rel <= 1e-10), rel
