@@ -206,6 +206,8 @@ class Material:
                 - self.k_lin * w[2] - self.c_b * w[5])
 
     def epp_force(self, mode, w, x_p):
+        if self.free:
+            return 0.0
         if mode:
             return mode * self.f_p
         if self.rigid:
@@ -298,7 +300,10 @@ def exact_stepper(p, h):
     """step(buf, off, ag, r) for a nonlinear bearing, the exact event-driven integrator (see
     the module docstring); the linear stepper's contract (True, or False and nothing written)."""
     mat = Material(p)
-    n = p["substeps"] * max(1, math.ceil(mat.rho * h / p["substeps"]))
+    # event-detection substeps of at most 1/rho inside each of the user's substeps (the peaks
+    # are tracked at the user's substeps, as for the linear law)
+    per = max(1, math.ceil(mat.rho * h / p["substeps"]))
+    n = p["substeps"] * per
     hs = h / n
     maps = {}
     for stick, a in mat.aug.items():
@@ -345,6 +350,7 @@ def exact_stepper(p, h):
         return None
 
     ends = tuple(h * (j + 1) / n for j in range(n - 1)) + (h,)
+    tracked = frozenset(j for j in range(n) if (j + 1) % per == 0)
     i_pk = OUTPUT_NAMES.index("equipment.peak_acceleration")
 
     def step(buf, off, ag, r):
@@ -358,12 +364,14 @@ def exact_stepper(p, h):
         elif mode == 0 and mat.rigid:
             z[_VB] = 0.0  # stuck means v_b = 0
         start = 0.0
-        for tau in ends:
+        for j, tau in enumerate(ends):
             got = advance(z, mode, x_p, ag + r * start, r, tau - start, energy)
             if got is None:
                 return False
             z, mode, x_p, energy = got
             start = tau
+            if j not in tracked:
+                continue
             a = ag + r * tau
             w = list(z) + [a, r, mat.constant(mode, x_p)]
             f_b = k_lin * z[_XB] + c_b * z[_VB] + mat.epp_force(mode, w, x_p)
