@@ -1,0 +1,40 @@
+"""scenarios/elcentro_bearings.toml through ``isofmu run``: its bounds (OpenSeesPy +-0.5 %),
+the hysteresis plot, and the ASCE 7 ch. 17 equivalent linear properties in summary.json
+recomputed from the case CSVs and the laws' textbook loops."""
+
+import json
+import math
+
+import numpy as np
+
+from bearing_reference import G
+from helpers import SCENARIOS, isofmu_run
+
+
+def test_bearing_scenario_meets_its_bounds_and_reports_equivalent_linear_properties(tmp_path):
+    assert isofmu_run(SCENARIOS / "elcentro_bearings.toml", "--out", tmp_path, "--quiet",
+                      "--check") == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert (tmp_path / "hysteresis.png").stat().st_size > 20_000
+    assert "equivalent_linear" not in summary["cases"]["elastomeric"]
+    W = 403000.0 * G
+    for case, q_d, d_y in (("lead-rubber", 0.9 * 2.196e5, 2.196e5 / 2.546e7),
+                           ("friction pendulum", 0.05 * W, 0.0)):
+        eq = summary["cases"][case]["equivalent_linear"]
+        data = np.genfromtxt(tmp_path / f"{case.replace(' ', '_')}.csv", delimiter=",",
+                             names=True)
+        x = data["basedisplacement_m"]
+        f = data["bearingforce_N"]
+        span = abs(x.max()) + abs(x.min())
+        k_eff = (abs(f.max()) + abs(f.min())) / span  # ASCE 7-16 eq. 17.8-1
+        assert math.isclose(eq["effective_stiffness_N_m"], k_eff, rel_tol=1e-12)
+        assert math.isclose(eq["characteristic_strength_N"], q_d, rel_tol=1e-9)
+        assert math.isclose(eq["yield_displacement_m"], d_y, rel_tol=1e-9, abs_tol=1e-15)
+        ideal = 4.0 * q_d * (span / 2 - d_y)  # the bilinear loop's area at D
+        assert math.isclose(eq["ideal_loop_energy_J"], ideal, rel_tol=1e-9)
+        assert math.isclose(eq["ideal_effective_damping"],
+                            2 / math.pi * ideal / (k_eff * span**2), rel_tol=1e-9)
+        # the cycle through the peak dissipates less than the ideal loop of its amplitude
+        assert 0.2 * ideal < eq["loop_energy_J"] < 1.0001 * ideal
+        assert 0.05 < eq["effective_damping"] < 0.64  # (2/pi: a rigid-plastic loop's bound)
+        assert eq["residual_displacement_m"] == x[-1]
