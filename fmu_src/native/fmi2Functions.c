@@ -327,10 +327,13 @@ static fmi2Status set_int(Instance *inst, const char *function, VarType type,
         if (check_vr(inst, function, vr[j], type) != fmi2OK ||
             settable(inst, function, vr[j]) != fmi2OK) return fmi2Error;
     for (j = 0; j < n; j++)  /* refused at once: nothing this FMU could run */
-        if (vr[j] == VR_BEARING_MODEL && value[j] != MODEL_LINEAR)
-            return error(inst, "%s: parameter bearing.model = %d is not available in the native "
-                         "FMU: it has the linear bearing (1) only; the nonlinear laws (2-4) run "
-                         "in IsolatedStructureEquipment.fmu", function, value[j]);
+        if (vr[j] == VR_BEARING_MODEL && value[j] != MODEL_LINEAR) {
+            char msg[200];
+            snprintf(msg, sizeof msg, "parameter bearing.model = %d is not available in the "
+                     "native FMU: it has the linear bearing (1) only; the nonlinear laws (2-4) "
+                     "run in IsolatedStructureEquipment.fmu", value[j]);
+            return error(inst, "%s: %s", function, msg);
+        }
     for (j = 0; j < n; j++) inst->i[vr[j]] = type == T_BOOLEAN ? value[j] != 0 : value[j];
     inst->calculated_stale = 1;
     return fmi2OK;

@@ -21,7 +21,7 @@ from helpers import TESTS
 from isofmu.fmu.sampler import Record
 from isofmu.motion import kanai_tajimi, step_inputs
 from isofmu.runner import FmuRunner
-from reference import HANDBOOK_PGA, TABLE_22_2
+from reference import TABLE_22_2
 
 OUTPUTS = ["equipment.acceleration", "structure.acceleration", "base.displacement",
            "bearing.force"]
