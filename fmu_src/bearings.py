@@ -61,10 +61,12 @@ _I_ENERGY = OUTPUT_NAMES.index("bearing.dissipated_energy")
 #: where _write puts what follows the state, by name (the table's order is not assumed)
 _WRITTEN = tuple(OUTPUT_NAMES.index(name) for name in (
     "equipment.acceleration", "structure.acceleration", "base.acceleration",
-    "structure.base_shear", "bearing.force", "equipment.peak_acceleration",
-    "structure.peak_acceleration", "base.peak_acceleration", "base.peak_displacement",
+    "structure.base_shear", "bearing.force", "structure.drift", "equipment.deformation",
+    "equipment.peak_acceleration", "structure.peak_acceleration", "base.peak_acceleration",
+    "base.peak_displacement", "structure.peak_drift", "equipment.peak_deformation",
     "bearing.plastic_displacement", "bearing.slip_state", "bearing.dissipated_energy"))
-_XB, _VB = 2, 5  # base displacement and velocity in the state
+#: the running peaks, read in this order (_WRITTEN's)
+_PEAKS = _WRITTEN[7:13]
 
 
 def weight(p):
@@ -351,11 +353,10 @@ def exact_stepper(p, h):
 
     ends = tuple(h * (j + 1) / n for j in range(n - 1)) + (h,)
     tracked = frozenset(j for j in range(n) if (j + 1) % per == 0)
-    i_pk = OUTPUT_NAMES.index("equipment.peak_acceleration")
 
     def step(buf, off, ag, r):
         z = buf[off:off + 6]
-        pe, ps, pb, pd = buf[off + i_pk:off + i_pk + 4]
+        pe, ps, pb, pd, pr, pm = (buf[off + i] for i in _PEAKS)
         x_p, energy = buf[off + _I_XP], buf[off + _I_ENERGY]
         m = buf[off + _I_MODE]
         mode = 1 if m > 0.5 else (-1 if m < -0.5 else 0)
@@ -380,9 +381,10 @@ def exact_stepper(p, h):
             ab = -(k_s * (z[_XB] - z[1]) + c_s * (z[_VB] - z[4]) + f_b) / m_b
             pe, ps, pb = max(pe, abs(ae)), max(ps, abs(as_)), max(pb, abs(ab))
             pd = max(pd, abs(z[_XB]))
+            pr, pm = max(pr, abs(z[1] - z[_XB])), max(pm, abs(z[0] - z[1]))
         shear = sum(x * y for x, y in zip(shear_row, z))
-        return _write(buf, off, z, (ae, as_, ab, shear, f_b, pe, ps, pb, pd, x_p, mode,
-                                    energy))
+        return _write(buf, off, z, (ae, as_, ab, shear, f_b, z[1] - z[_XB], z[0] - z[1],
+                                    pe, ps, pb, pd, pr, pm, x_p, mode, energy))
 
     return step
 
@@ -424,7 +426,6 @@ def newmark_stepper(p, h):
             for i in range(3)]
     k_s, c_s, m_b, c_b = p["structure.stiffness"], p["structure.damping"], m[2], p["bearing.damping"]
     inert = f_p == 0.0 or k_p == 0.0
-    i_pk = OUTPUT_NAMES.index("equipment.peak_acceleration")
     ends = tuple(h * (j + 1) / n for j in range(n - 1)) + (h,)
 
     def epp(x_b, x_p):
@@ -440,7 +441,7 @@ def newmark_stepper(p, h):
 
     def step(buf, off, ag, r):
         x, v = buf[off:off + 3], buf[off + 3:off + 6]
-        pe, ps, pb, pd = buf[off + i_pk:off + i_pk + 4]
+        pe, ps, pb, pd, pr, pm = (buf[off + i] for i in _PEAKS)
         x_p, energy = buf[off + _I_XP], buf[off + _I_ENERGY]
         mode = 0
         start = 0.0
@@ -482,9 +483,10 @@ def newmark_stepper(p, h):
             ab = -(k_s * (x[2] - x[1]) + c_s * (v[2] - v[1]) + f_b) / m_b
             pe, ps, pb = max(pe, abs(ae)), max(ps, abs(as_)), max(pb, abs(ab))
             pd = max(pd, abs(x[2]))
+            pr, pm = max(pr, abs(x[1] - x[2])), max(pm, abs(x[0] - x[1]))
         shear = sum(cc * y for cc, y in zip(shear_row, z))
-        return _write(buf, off, z, (ae, as_, ab, shear, f_b, pe, ps, pb, pd, x_p, mode,
-                                    energy))
+        return _write(buf, off, z, (ae, as_, ab, shear, f_b, z[1] - z[_XB], z[0] - z[1],
+                                    pe, ps, pb, pd, pr, pm, x_p, mode, energy))
 
     return step
 
