@@ -67,6 +67,7 @@ _WRITTEN = tuple(OUTPUT_NAMES.index(name) for name in (
     "bearing.plastic_displacement", "bearing.slip_state", "bearing.dissipated_energy"))
 #: the running peaks, read in this order (_WRITTEN's)
 _PEAKS = _WRITTEN[7:13]
+_XB, _VB = 2, 5  # base displacement and velocity in the state
 
 
 def weight(p):

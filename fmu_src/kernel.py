@@ -39,6 +39,7 @@ ROW_NAMES = OUTPUT_NAMES[N_STATE:FIRST_PEAK]
 #: after the peaks, the nonlinear bearing's own outputs (fmu_src/bearings.py writes them; the
 #: linear stepper leaves them at 0)
 END_LINEAR = FIRST_PEAK + len(PEAK_NAMES)
+BEARING_NAMES = OUTPUT_NAMES[END_LINEAR:]
 
 
 class ParameterError(ValueError):

@@ -90,6 +90,7 @@ def cancelled(params, ref):
     gross = dict(zip(kernel.STATE_NAMES, np.max(z, axis=0)))
     gross.update(zip(kernel.ROW_NAMES, np.max(z @ np.abs(np.array(rows)).T, axis=0)))
     gross.update({peak: gross[source] for source, peak in interface.RUNNING_PEAKS.items()})
+    gross.update(dict.fromkeys(kernel.BEARING_NAMES, 0.0))  # the linear law's: 0 in both
     return np.array([gross[name] for name in OUTPUT_NAMES])
 
 

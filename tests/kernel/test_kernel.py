@@ -130,7 +130,10 @@ def test_output_blocks_state_rows_then_peaks():
                                        for b in ("equipment", "structure", "base"))
     rows, direct = kernel.output_rows(params())
     assert len(rows) == len(direct) == len(kernel.ROW_NAMES)
-    assert names == kernel.STATE_NAMES + kernel.ROW_NAMES + kernel.PEAK_NAMES
+    assert names == (kernel.STATE_NAMES + kernel.ROW_NAMES + kernel.PEAK_NAMES
+                     + kernel.BEARING_NAMES)  # (the nonlinear bearing's, fmu_src/bearings.py)
+    assert kernel.BEARING_NAMES == ("bearing.plastic_displacement", "bearing.slip_state",
+                                    "bearing.dissipated_energy")
     assert kernel.FIRST_PEAK == names.index("equipment.peak_acceleration")
     for source, peak in interface.RUNNING_PEAKS.items():
         assert names.index(source) < kernel.FIRST_PEAK <= names.index(peak)
