@@ -34,8 +34,12 @@ N_STATE = 6
 #: ``output_rows`` (in that order), the running peaks (``make_stepper`` tracks them in that order)
 STATE_NAMES = OUTPUT_NAMES[:N_STATE]
 PEAK_NAMES = tuple(RUNNING_PEAKS.values())
-ROW_NAMES = OUTPUT_NAMES[N_STATE:N_OUTPUTS - len(PEAK_NAMES)]
-FIRST_PEAK = N_STATE + len(ROW_NAMES)
+FIRST_PEAK = OUTPUT_NAMES.index(PEAK_NAMES[0])
+ROW_NAMES = OUTPUT_NAMES[N_STATE:FIRST_PEAK]
+#: after the peaks, the nonlinear bearing's own outputs (fmu_src/bearings.py writes them; the
+#: linear stepper leaves them at 0)
+END_LINEAR = FIRST_PEAK + len(PEAK_NAMES)
+BEARING_NAMES = OUTPUT_NAMES[END_LINEAR:]
 
 
 class ParameterError(ValueError):
@@ -78,6 +82,8 @@ def validate(p):
         if 2.0 * b < g:
             raise ParameterError("newmark_beta", b, f">= gamma/2 = {g / 2!r} (unconditional "
                                  "stability: 2 beta >= gamma >= 1/2)")
+    from . import bearings  # (imports this module: bound late)
+    bearings.validate(p)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -377,7 +383,7 @@ def make_stepper(phi, ga, gr, rows, direct, substeps, h):
     db = direct[2]
     # the time of each substep's end within the step (the last one is h itself)
     ends = tuple(h * (j + 1) / substeps for j in range(substeps - 1)) + (h,)
-    first_peak, end = FIRST_PEAK, N_OUTPUTS
+    first_peak, end = FIRST_PEAK, END_LINEAR
 
     def step(buf, off, ag, r):
         xe, xs, xb, ve, vs, vb = buf[off:off + 6]
@@ -437,6 +443,8 @@ class Kernel:
         p.update(params)
         validate(p)
         self.params = p
+        from . import bearings
+        self._nonlinear = bearings.is_nonlinear(p)
         self._rows, self._direct = output_rows(p)
         self._cache = []  # [(h, stepper)], most recent first
         self.h, self.h_tol, self.step = math.nan, 0.0, None
@@ -452,8 +460,12 @@ class Kernel:
                 if i:
                     self._cache.insert(0, self._cache.pop(i))
                 return hc, st
-        phi, ga, gr = substep_map(self.params, h)
-        st = make_stepper(phi, ga, gr, self._rows, self._direct, self.params["substeps"], h)
+        if self._nonlinear:  # a hysteretic or sliding bearing (fmu_src/bearings.py)
+            from . import bearings
+            st = bearings.stepper(self.params, h)
+        else:  # the linear law: the exact LTI map, straight-line arithmetic
+            phi, ga, gr = substep_map(self.params, h)
+            st = make_stepper(phi, ga, gr, self._rows, self._direct, self.params["substeps"], h)
         self._cache.insert(0, (h, st))
         del self._cache[self.CACHE_SIZE:]
         return h, st

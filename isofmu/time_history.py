@@ -4,7 +4,7 @@ scenario's ground motion; one CSV per case, the peaks in summary.json, the figur
 
 import numpy as np
 
-from . import engineering, expect, figures, output, units
+from . import engineering, expect, figures, hysteresis, output, units
 from .model import OUTPUT_UNITS, PEAK_OUTPUTS
 from .motion import input_at, step_inputs
 from .scenario import ScenarioError
@@ -136,7 +136,7 @@ def write(scenario, out_dir, result, summary):
     ratios = engineering.reduction(summary["cases"], params)
     if ratios is not None:
         summary["reduction"] = ratios
-    return files
+    return files + hysteresis.write(scenario, out_dir, result, summary)  # bearing loops
 
 
 def _write_spectra(scenario, out_dir, result, case, entry, stem):

@@ -17,16 +17,19 @@
 
 #define MODEL_N_STATE 6
 #define MODEL_N_OUTPUTS (VR_LAST_OUTPUT - VR_FIRST_OUTPUT + 1)
-/* the outputs in the table's three blocks (as the Python kernel's STATE_NAMES, ROW_NAMES,
- * PEAK_NAMES): the state, the rows y = Y z + D a_g, the running peaks (the last outputs; the
- * output each one follows is PEAK_SOURCE_VRS of interface.h) */
+/* the outputs in the table's blocks (as the Python kernel's STATE_NAMES, ROW_NAMES,
+ * PEAK_NAMES): the state, the rows y = Y z + D a_g, the running peaks (the output each one
+ * follows is PEAK_SOURCE_VRS of interface.h), then the nonlinear bearing's own outputs, from
+ * bearing.plastic_displacement on, which stay 0 here (this FMU has the linear law only) */
 #define MODEL_N_PEAKS N_PEAK_SOURCE_VRS
-#define MODEL_FIRST_PEAK (MODEL_N_OUTPUTS - MODEL_N_PEAKS)
+#define MODEL_END_LINEAR (VR_BEARING_PLASTIC_DISPLACEMENT - VR_FIRST_OUTPUT)
+#define MODEL_FIRST_PEAK (MODEL_END_LINEAR - MODEL_N_PEAKS)
 #define MODEL_N_ROWS (MODEL_FIRST_PEAK - MODEL_N_STATE)
 #define MODEL_CACHE 8
 #define MODEL_RTOL_STEP 1e-9
 #define MODEL_EXACT 1
 #define MODEL_NEWMARK 2
+#define MODEL_LINEAR 1  /* bearing.model: the only law of the native FMU */
 
 /* One (sub)step for the input a_g(t_n + tau) = a + r tau: z' = phi z + ga a + gr r. */
 typedef struct {

@@ -82,6 +82,9 @@ def test_interface_names_units_and_causalities(md):
         "equipment.peak_deformation": ("output", "continuous", "m"),
         "natural_frequency[3]": ("calculatedParameter", "fixed", "rad/s"),
         "critical_frequency_ratio": ("calculatedParameter", "fixed", "1"),
+        "bearing.yield_force": ("parameter", "fixed", "N"),
+        "bearing.radius": ("parameter", "fixed", "m"),
+        "bearing.dissipated_energy": ("output", "continuous", "J"),
     }
     for name, (causality, variability, unit) in expect.items():
         sv = svs[name]
@@ -90,6 +93,7 @@ def test_interface_names_units_and_causalities(md):
     assert svs["fixed_base"].find("Boolean").get("start") == "false"
     assert svs["integrator"].find("Integer").get("start") == "1"
     assert svs["substeps"].find("Integer").get("start") == "1"
+    assert svs["bearing.model"].find("Integer").get("start") == "1"  # linear: eq. 22.11
     outputs = [n for n, s in svs.items() if s.get("causality") == "output"]
     # every output, in order: the state, accelerations, forces, drift and deformation, then
     # the running peaks (the order the kernels write them)
@@ -97,7 +101,8 @@ def test_interface_names_units_and_causalities(md):
                        for body in ("equipment", "structure", "base")] + [
         "structure.base_shear", "bearing.force", "structure.drift", "equipment.deformation",
         "equipment.peak_acceleration", "structure.peak_acceleration", "base.peak_acceleration",
-        "base.peak_displacement", "structure.peak_drift", "equipment.peak_deformation"]
+        "base.peak_displacement", "structure.peak_drift", "equipment.peak_deformation",
+        "bearing.plastic_displacement", "bearing.slip_state", "bearing.dissipated_energy"]
     assert outputs == list(OUTPUT_NAMES)
     for name in ("structure.drift", "equipment.deformation", "structure.peak_drift",
                  "equipment.peak_deformation"):
