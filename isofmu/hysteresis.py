@@ -19,7 +19,6 @@ import math
 
 import numpy as np
 
-from . import output
 from .fmu.bearings import GRAVITY, element, is_nonlinear, weight
 from .fmu.structure_interface import BEARING_LAWS
 
@@ -94,23 +93,24 @@ def write(scenario, out_dir, result, summary):
             summary["cases"][case.name]["equivalent_linear"] = entry
     if not isolated:
         return []
-    return [plot(scenario, out_dir, result, isolated)]
+    return plot(scenario, out_dir, result, isolated)
 
 
 def plot(scenario, out_dir, result, cases):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 5))
-    for case in cases:
+    """Bearing force against base displacement, one loop per isolated case (SVG and PNG)."""
+    from . import figures
+    plt = figures._plt()
+    fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
+    styles = ("-", "--", "-.", ":")
+    for i, case in enumerate(cases):
         s = result.series[case.name]
         law = BEARING_LAWS[case.params["bearing.model"]]
-        ax.plot(s["base.displacement"], s["bearing.force"] / 1e3, lw=0.7,
+        ax.plot(s["base.displacement"], s["bearing.force"] / 1e3, lw=0.8,
+                ls=styles[i % len(styles)],
                 label=case.name if law in case.name else f"{case.name} ({law})")
-    ax.set_title(f"{scenario.name}: bearing force vs base displacement", fontsize=10)
-    ax.set_xlabel("base displacement x_b relative to the ground [m]")
-    ax.set_ylabel("bearing force F_b [kN]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    return output.save_figure(fig, out_dir / "hysteresis.png")
+    ax.set_title(f"{figures.plain(scenario.description or scenario.name)}\n"
+                 "Bearing force vs base displacement (hysteresis loops)")
+    ax.set_xlabel("Base-mat displacement relative to the ground x_b [m]")
+    ax.set_ylabel("Bearing force F_b [kN]")
+    ax.legend(loc="upper left", framealpha=0.9)
+    return figures.save(fig, out_dir, "hysteresis")

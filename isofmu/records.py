@@ -13,7 +13,7 @@ import numpy as np
 
 from . import output
 
-G = 9.80665  # m/s2 per g (standard gravity)
+from .fmu.bearings import GRAVITY as G  # m/s2 per g: standard gravity, declared once (the FMU's)
 #: acceleration units of a record file -> factor to m/s2
 ACCELERATION_UNITS = {"m/s2": 1.0, "g": G, "cm/s2": 0.01, "mm/s2": 0.001, "gal": 0.01}
 CSV_HEADER = "time_s,accel_m_s2"
