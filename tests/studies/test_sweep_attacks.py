@@ -287,8 +287,18 @@ def _wait_for_workers(p, timeout=60.0):
     """Until the sweep has spawned its pool (it is then past its imports and in the run): a
     readiness signal that holds on a loaded machine, where a fixed sleep did not."""
     import time
+    def workers():  # the pool's spawned interpreters, not a short-lived helper process
+        found = []
+        for kid in _children(p.pid):
+            try:
+                with open(f"/proc/{kid}/cmdline", "rb") as f:
+                    if b"spawn_main" in f.read():
+                        found.append(kid)
+            except OSError:
+                pass
+        return found
     deadline = time.time() + timeout
-    while not _children(p.pid) and time.time() < deadline and p.poll() is None:
+    while len(workers()) < 2 and time.time() < deadline and p.poll() is None:
         time.sleep(0.05)
     time.sleep(0.5)  # the pool's workers start loading the FMU
 
@@ -324,7 +334,7 @@ def test_kill_9_of_the_sweep_parent_ends_its_workers(tmp_path, fmu_path):
     p = _start_sweep(tmp_path, fmu_path, "k")
     _wait_for_workers(p)
     kids = _children(p.pid)
-    assert kids, "the sweep started no worker"
+    assert kids, ("the sweep started no worker", p.poll(), p.poll() is not None and p.communicate())
     os.kill(p.pid, signal.SIGKILL)
     p.communicate(timeout=10)
     deadline = time.time() + 10
