@@ -241,15 +241,23 @@ def _state_space(p):
     return a, b
 
 
-def exact_map(p, h):
-    """Exact affine map over h for a first-order-hold input a_g(t_n + tau) = a_n + r tau:
-    z' = Phi z + Ga a_n + Gr r, from expm(h [[A, B, 0], [0, 0, 1], [0, 0, 0]]) (the augmented
-    state (z, a_g, r); exact for any h, no discretisation error). A held input is r = 0."""
+def exact_generator(p, h):
+    """h [[A, B, 0], [0, 0, 1], [0, 0, 0]]: the generator of the augmented state (z, a_g, r)
+    over a step h, whose exponential exact_map splits into (Phi, Ga, Gr) (rows 0-5; columns
+    0-5, 6 and 7). Also exponentiated by ``isofmu.batch``, for many parameter sets at once."""
     a, b = _state_space(p)
     n = N_STATE
     aug = [[x * h for x in row] + [bi * h, 0.0] for row, bi in zip(a, b)]
     aug += [[0.0] * (n + 1) + [h], [0.0] * (n + 2)]
-    e = expm(aug)
+    return aug
+
+
+def exact_map(p, h):
+    """Exact affine map over h for a first-order-hold input a_g(t_n + tau) = a_n + r tau:
+    z' = Phi z + Ga a_n + Gr r, from expm(h [[A, B, 0], [0, 0, 1], [0, 0, 0]]) (the augmented
+    state (z, a_g, r); exact for any h, no discretisation error). A held input is r = 0."""
+    e = expm(exact_generator(p, h))
+    n = N_STATE
     return ([row[:n] for row in e[:n]], [row[n] for row in e[:n]],
             [row[n + 1] for row in e[:n]])
 

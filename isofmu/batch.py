@@ -1,0 +1,314 @@
+"""The batch engine: linear runs evaluated as the recurrence they are, many at once, in
+compiled code -- the FMU's numbers (to round-off) at a fraction of its cost.
+
+With the linear bearing of eq. 22.11 one (sub)step of the FMU is the kernel's affine map
+z_{k+1} = Phi z_k + Ga a_k + Gr r_k (``kernel.exact_map`` / ``newmark_map``, per substep), and
+its outputs are y = Y z + D a (``kernel.output_rows``). A run from rest, stacked over its
+substeps, is the block lower-bidiagonal system with unit diagonal
+
+    [ I               ] [z_1]   [f_0]
+    [ -Phi   I        ] [z_2] = [f_1]        f_k = Ga a_k + Gr r_k
+    [       -Phi   I  ] [...]   [...]
+
+whose forward substitution *is* the recurrence. LAPACK's banded triangular solve (``dtbtrs``,
+2n - 1 subdiagonals for n moving states) carries it out in compiled code, for all the records
+that share a parameter set at once (one right-hand side each). There is no eigen- or Schur
+decomposition: such a factorisation perturbs Phi by its own round-off, and over a lightly
+damped run that error drifts (by about eps / (1 - |lambda|) of the response, 1e-13 on El
+Centro, 1e-12 in the cancelling accelerations), while the solve differs from the FMU's step
+only in the order of its additions.
+
+The maps are the kernel's: Newmark-beta by ``kernel.newmark_map`` itself; the exact integrator
+as the exponential of ``kernel.exact_generator`` (the matrix whose exponential
+``kernel.exact_map`` takes) by scipy, since the kernel's standard-library expm costs 2.4 ms per
+parameter set -- more than the whole run here. The two exponentials agree to a few ulp.
+
+What the FMU does per step is reproduced: the input's line a_n + r tau over every substep
+(r = 0 for a zero-order hold), the outputs at the communication points, and the running peaks
+as the maxima of |output| over every substep end (``structure_interface.RUNNING_PEAKS``).
+Outputs are derived from the interface table and ``output_rows``, so an output added there
+appears here too.
+"""
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+from scipy.linalg.lapack import dtbtrs
+
+from .fmu import kernel
+from .fmu import structure_interface as interface
+
+#: the outputs that are states, the ones from output_rows (y = Y z + D a) and the running peaks
+STATE_OUTPUTS = interface.OUTPUT_NAMES[:kernel.N_STATE]
+PEAK_OF = dict(interface.RUNNING_PEAKS)          # output -> the output tracking max |output|
+BASE_OF = {peak: base for base, peak in PEAK_OF.items()}
+ROW_OUTPUTS = tuple(n for n in interface.OUTPUT_NAMES[kernel.N_STATE:] if n not in BASE_OF)
+#: what the kernel's linear step map and output rows read; any other parameter (a bearing law
+#: of a future interface, say) must keep its default for the batch engine to apply
+LINEAR_PARAMETERS = interface.PHYSICAL + ("fixed_base", "integrator", "newmark_gamma",
+                                          "newmark_beta", "substeps")
+_VARIABLES = {v.name: v for v in interface.PARAMETERS}
+MAX_SUBSTEPS = _VARIABLES["substeps"].max
+#: most substep-values (states x right-hand sides) held at once; longer runs go in chunks
+CHUNK_VALUES = 1 << 21
+ENGINE = "batch"
+METHOD = ("the kernel's step map as one banded triangular solve per parameter set (LAPACK "
+          "dtbtrs, every record of that set at once)")
+
+
+class BatchError(RuntimeError):
+    """A run the batch engine refuses or cannot finish (the FMU would refuse or discard it)."""
+
+
+def why_not(params):
+    """Why the batch engine cannot run this parameter set as the FMU would, or None. The one
+    applicability check: the engine is the kernel's linear step map, so every parameter it does
+    not read must have its interface default (a nonlinear bearing needs the FMU)."""
+    for name, var in _VARIABLES.items():
+        if name not in LINEAR_PARAMETERS and name in params and params[name] != var.start:
+            return (f"parameter {name} = {params[name]!r} (not its default {var.start!r}) is "
+                    "outside the linear model the batch engine evaluates; use the FMU")
+    return None
+
+
+def parameters(params):
+    """The complete, validated parameter set (interface defaults, then params), as the FMU
+    initialises it; BatchError with the FMU's message for a value it would refuse."""
+    p = dict(interface.DEFAULTS)
+    for name, value in (params or {}).items():
+        if name not in p:
+            raise KeyError(f"the FMU has no parameter {name!r}")
+        p[name] = value
+    why = why_not(p)
+    if why is not None:
+        raise BatchError(why)
+    n = p["substeps"]
+    if isinstance(n, int) and not isinstance(n, bool) and n > MAX_SUBSTEPS:
+        raise BatchError(str(kernel.ParameterError("substeps", n,
+                                                   f"an integer from 1 to {MAX_SUBSTEPS}")))
+    try:
+        kernel.validate(p)
+    except kernel.ParameterError as err:
+        raise BatchError(str(err)) from None
+    return p
+
+
+def _key(p):
+    return tuple(sorted((k, repr(v)) for k, v in p.items()))
+
+
+class _Model:
+    """One parameter set at one communication step: the substep map restricted to the states
+    that move (a fixed base's stay 0 from rest), the output rows, and the band of the solve."""
+
+    def __init__(self, p, step):
+        self.substeps = s = p["substeps"]
+        h = step / s  # as kernel.substep_map
+        if p["integrator"] == interface.EXACT:
+            e = expm(np.array(kernel.exact_generator(p, h)))
+            n = kernel.N_STATE
+            phi, ga, gr = e[:n, :n], e[:n, n], e[:n, n + 1]
+        else:
+            phi, ga, gr = (np.array(x, dtype=float) for x in kernel.newmark_map(p, h))
+        rows, direct = kernel.output_rows(p)
+        if len(rows) != len(ROW_OUTPUTS):
+            raise RuntimeError(f"kernel.output_rows gives {len(rows)} rows for the interface's "
+                               f"{len(ROW_OUTPUTS)} outputs {ROW_OUTPUTS}")
+        self.rows, self.direct = np.array(rows, dtype=float), np.array(direct, dtype=float)
+        off = phi - np.diag(np.diag(phi))
+        # a state with no coupling and no input stays at its initial 0: not solved for
+        self.active = np.flatnonzero(np.any(off != 0.0, axis=1) | (ga != 0.0) | (gr != 0.0))
+        a = self.active
+        self.phi, self.ga, self.gr = phi[np.ix_(a, a)], ga[a], gr[a]
+        m = len(a)
+        pattern = np.zeros((m, 2 * m))  # pattern[j, d]: column j of a block, band row d
+        pattern[:, 0] = 1.0
+        for i in range(m):
+            for j in range(m):
+                pattern[j, m + i - j] = -self.phi[i, j]
+        self.pattern = pattern
+
+    def solve(self, force, z0):
+        """States after every substep of force (R, K, m) from the states z0 (R, m)."""
+        r, k, m = force.shape
+        if m == 0:
+            return force.copy()
+        rhs = force.copy()
+        rhs[:, 0] += z0 @ self.phi.T
+        ab = np.tile(self.pattern, (k, 1)).T  # Fortran-ordered band, no copy
+        x, info = dtbtrs(ab, rhs.reshape(r, k * m).T, uplo="L", diag="U", overwrite_b=1)
+        if info != 0:  # cannot happen for a unit diagonal; said if LAPACK ever disagrees
+            raise BatchError(f"LAPACK dtbtrs returned info = {info}")
+        return x.T.reshape(r, k, m)
+
+
+def split_inputs(accel):
+    """(ground, slope) of FmuRunner-style inputs: values per step (zero-order hold) or rows
+    (ground_acceleration, ground_acceleration_slope) per step; slope None for the held input."""
+    a = np.asarray(accel, dtype=float)
+    if a.ndim == 1 or a.shape[-1] == 1:
+        return a.reshape(a.shape[:1] if a.ndim <= 2 else a.shape[:-1]), None
+    if a.shape[-1] != len(interface.INPUT_NAMES):
+        raise ValueError(f"inputs of shape {a.shape}: expected values, or rows "
+                         f"{interface.INPUT_NAMES}")
+    return a[..., 0], a[..., 1]
+
+
+def _substep_inputs(ground, slope, step, s):
+    """(start, slope, end) of every substep's line: the FMU's a = a_n + r tau with tau the
+    substep ends h (j + 1) / s (the last one h itself), each (R, n * s)."""
+    r, n = ground.shape
+    if slope is None:
+        held = np.repeat(ground, s, axis=1) if s > 1 else ground.copy()
+        return held, None, held
+    ends = np.array([step * (j + 1) / s for j in range(s - 1)] + [step])
+    end = ground[:, :, None] + slope[:, :, None] * ends
+    start = np.empty_like(end)
+    start[:, :, 0] = ground
+    start[:, :, 1:] = end[:, :, :-1]
+    return (start.reshape(r, n * s), np.repeat(slope, s, axis=1), end.reshape(r, n * s))
+
+
+def _row_value(row, direct, z, ground):
+    """y = row . z + direct a_g, summed left to right as the kernel's stepper sums it (numpy's
+    elementwise products and sums round as Python's floats do), so that from equal states the
+    outputs are equal, bit for bit; zero coefficients are skipped only where the stepper's
+    terms are exactly +-0 too."""
+    y = row[0] * z[0]
+    for j in range(1, kernel.N_STATE):
+        y = y + row[j] * z[j]
+    return y + direct * ground if direct != 0.0 else y
+
+
+def _evaluate(model, ground, slope, step, names, peaks_only, progress):
+    """Outputs (R, n + 1, len(names)) or peaks (R, len(names)) of R runs of one model."""
+    s, (nrun, n) = model.substeps, ground.shape
+    act, m = model.active, len(model.active)
+    bases = [BASE_OF.get(x, x) for x in names]
+    need_rows = sorted({ROW_OUTPUTS.index(b) for b in bases if b in ROW_OUTPUTS})
+    # FmuRunner.peaks reads the FMU's running peaks (every substep) only when every output
+    # asked for has one; otherwise max |output| over the communication points, for all
+    every_substep = peaks_only and all(x in PEAK_OF for x in names)
+    rows, direct = model.rows[need_rows], model.direct[need_rows]
+    out = None if peaks_only else np.zeros((nrun, n + 1, len(names)))
+    peak = np.zeros((nrun, len(names)))
+    z = np.zeros((nrun, m))
+    chunk = max(1, CHUNK_VALUES // (s * max(m, 1) * nrun))
+    for first in range(0, n, chunk):
+        last = min(n, first + chunk)
+        start, r, end = _substep_inputs(ground[:, first:last], None if slope is None else
+                                        slope[:, first:last], step, s)
+        force = start[:, :, None] * model.ga
+        if r is not None:
+            force += r[:, :, None] * model.gr
+        states = model.solve(force, z)
+        if not np.all(np.isfinite(states)):
+            bad = first + int(np.flatnonzero(~np.all(np.isfinite(states), axis=(0, 2)))[0]) // s
+            raise BatchError(f"the state after step {bad + 1} (t = {(bad + 1) * step:g} s) is "
+                             "not finite: an input too large for the model")
+        z = states[:, -1]
+        full = np.zeros((kernel.N_STATE,) + states.shape[:2])
+        full[act] = np.moveaxis(states, 2, 0)
+        ys = [_row_value(row, d, full, end) for row, d in zip(rows, direct)]
+        for j, (name, base) in enumerate(zip(names, bases)):
+            series = (full[STATE_OUTPUTS.index(base)] if base in STATE_OUTPUTS else
+                      ys[need_rows.index(ROW_OUTPUTS.index(base))])
+            if name in BASE_OF or every_substep:  # a running peak: over every substep end
+                running = np.maximum(np.maximum.accumulate(np.abs(series), axis=1),
+                                     peak[:, j:j + 1])
+                peak[:, j] = running[:, -1]
+                if out is not None:
+                    out[:, first + 1:last + 1, j] = running[:, s - 1::s]
+            else:  # the communication points only
+                at = series[:, s - 1::s]
+                peak[:, j] = np.maximum(peak[:, j], np.max(np.abs(at), axis=1))
+                if out is not None:
+                    out[:, first + 1:last + 1, j] = at
+        if progress is not None:
+            progress((last - first) * nrun)
+    return peak if peaks_only else out
+
+
+_CONTROLLER = []
+
+
+def _one_blas_thread():
+    """A context in which BLAS runs on one thread: the maps and solves are small, and on a
+    busy machine OpenBLAS's threads waiting for a core made an 8 x 8 expm take 16 ms instead
+    of 0.04 ms (threadpoolctl; its controller, made once per process after scipy's BLAS is
+    loaded, limits numpy's and scipy's)."""
+    if not _CONTROLLER:
+        from threadpoolctl import ThreadpoolController
+        _CONTROLLER.append(ThreadpoolController())
+    return _CONTROLLER[0].limit(limits=1, user_api="blas")
+
+
+def simulate(params, inputs, step, names, peaks_only=False, progress=None):
+    """Runs of the parameter sets ``params`` (a list of dicts, one per run) under ``inputs``
+    (one sequence for all runs, or one per run: FmuRunner-style values or (value, slope) rows)
+    with the communication step ``step``. Returns the outputs ``names`` at t_0 and after every
+    step, shape (runs, steps + 1, names), or with ``peaks_only`` max |output| per run (over
+    every substep for the outputs the FMU tracks, as ``FmuRunner.peaks``), shape (runs, names).
+    Runs with the same parameter set share one map and one solve."""
+    names = list(names)
+    for name in names:
+        if name not in interface.OUTPUT_NAMES:
+            raise KeyError(f"the FMU has no output {name!r}")
+    if not (step > 0 and math.isfinite(step)):
+        raise BatchError(f"communication step size {step!r} must be positive and finite")
+    sets = [parameters(p) for p in params]
+    ground, slope = split_inputs(inputs)
+    if ground.ndim == 1:
+        ground = np.broadcast_to(ground, (len(sets), len(ground)))
+        slope = None if slope is None else np.broadcast_to(slope, ground.shape)
+    if ground.shape[0] != len(sets):
+        raise ValueError(f"{ground.shape[0]} input sequences for {len(sets)} parameter sets")
+    if not (np.all(np.isfinite(ground)) and (slope is None or np.all(np.isfinite(slope)))):
+        raise BatchError("an input is not finite")
+    groups = {}
+    for i, p in enumerate(sets):
+        groups.setdefault(_key(p), (p, []))[1].append(i)
+    n = ground.shape[1]
+    result = np.zeros((len(sets), len(names)) if peaks_only else (len(sets), n + 1, len(names)))
+    with _one_blas_thread():
+        for p, runs in groups.values():
+            model = _Model(p, step)
+            result[runs] = _evaluate(model, ground[runs], None if slope is None else
+                                     slope[runs], step, names, peaks_only, progress)
+    return result
+
+
+def sweep_points(points, inputs, step, names, on_result, chunk=64):
+    """The peaks of every sweep point (objects with ``index`` and ``params``) under the one
+    ``inputs``, as ``FmuRunner.peaks`` gives them, reported by ``on_result(index, peaks)`` a
+    chunk at a time (so an interrupted sweep keeps what was reported). A point's numbers do not
+    depend on the chunk it is in: each parameter set has its own map and solve."""
+    for first in range(0, len(points), chunk):
+        part = points[first:first + chunk]
+        peaks = simulate([p.params for p in part], inputs, step, names, peaks_only=True)
+        for p, values in zip(part, peaks):
+            on_result(p.index, values.tolist())
+
+
+class BatchRunner:
+    """``FmuRunner``'s run/peaks contract on the batch engine, so a study drives either."""
+
+    engine = ENGINE
+
+    def run(self, accel, step, outputs, params=None, start_time=0.0, progress=None):
+        """The outputs at t_0 and after every step, shape (len(accel) + 1, len(outputs))."""
+        return simulate([params or {}], accel, step, outputs, progress=progress)[0]
+
+    def peaks(self, accel, step, outputs, params=None, start_time=0.0):
+        """max |output| of a run, over every substep where the FMU tracks the output."""
+        return simulate([params or {}], accel, step, outputs, peaks_only=True)[0]
+
+    def close(self):
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
