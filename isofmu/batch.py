@@ -124,17 +124,18 @@ class _Model:
         m = len(a)
         pattern = np.zeros((m, 2 * m))  # pattern[j, d]: column j of a block, band row d
         pattern[:, 0] = 1.0
-        for i in range(m):
-            for j in range(m):
-                pattern[j, m + i - j] = -self.phi[i, j]
+        i, j = np.indices((m, m))
+        pattern[j, m + i - j] = -self.phi[i, j]
         self.pattern = pattern
+        #: the output rows on the moving states (a resting state's products are all 0)
+        self.rows_active = self.rows[:, a]
 
     def solve(self, force, z0):
         """States after every substep of force (R, K, m) from the states z0 (R, m)."""
         r, k, m = force.shape
         if m == 0:
-            return force.copy()
-        rhs = force.copy()
+            return force
+        rhs = force  # made for this solve: overwritten
         rhs[:, 0] += z0 @ self.phi.T
         ab = np.tile(self.pattern, (k, 1)).T  # Fortran-ordered band, no copy
         x, info = dtbtrs(ab, rhs.reshape(r, k * m).T, uplo="L", diag="U", overwrite_b=1)
@@ -143,15 +144,18 @@ class _Model:
         return x.T.reshape(r, k, m)
 
 
-def split_inputs(accel):
+def split_inputs(accel, per_run=False):
     """(ground, slope) of FmuRunner-style inputs: values per step (zero-order hold) or rows
-    (ground_acceleration, ground_acceleration_slope) per step; slope None for the held input."""
+    (ground_acceleration, ground_acceleration_slope) per step, with a leading axis of runs if
+    ``per_run``; slope None for the held input."""
     a = np.asarray(accel, dtype=float)
-    if a.ndim == 1 or a.shape[-1] == 1:
-        return a.reshape(a.shape[:1] if a.ndim <= 2 else a.shape[:-1]), None
-    if a.shape[-1] != len(interface.INPUT_NAMES):
+    held = 1 + per_run
+    if a.ndim == held or (a.ndim == held + 1 and a.shape[-1] == 1):
+        return a.reshape(a.shape[:held]), None
+    if a.ndim != held + 1 or a.shape[-1] != len(interface.INPUT_NAMES):
         raise ValueError(f"inputs of shape {a.shape}: expected values, or rows "
-                         f"{interface.INPUT_NAMES}")
+                         f"{interface.INPUT_NAMES}, per step" + (" of each run" if per_run
+                                                                 else ""))
     return a[..., 0], a[..., 1]
 
 
@@ -160,8 +164,10 @@ def _substep_inputs(ground, slope, step, s):
     substep ends h (j + 1) / s (the last one h itself), each (R, n * s)."""
     r, n = ground.shape
     if slope is None:
-        held = np.repeat(ground, s, axis=1) if s > 1 else ground.copy()
+        held = np.repeat(ground, s, axis=1) if s > 1 else ground
         return held, None, held
+    if s == 1:
+        return ground, slope, ground + slope * step
     ends = np.array([step * (j + 1) / s for j in range(s - 1)] + [step])
     end = ground[:, :, None] + slope[:, :, None] * ends
     start = np.empty_like(end)
@@ -170,15 +176,18 @@ def _substep_inputs(ground, slope, step, s):
     return (start.reshape(r, n * s), np.repeat(slope, s, axis=1), end.reshape(r, n * s))
 
 
-def _row_value(row, direct, z, ground):
-    """y = row . z + direct a_g, summed left to right as the kernel's stepper sums it (numpy's
-    elementwise products and sums round as Python's floats do), so that from equal states the
-    outputs are equal, bit for bit; zero coefficients are skipped only where the stepper's
-    terms are exactly +-0 too."""
-    y = row[0] * z[0]
-    for j in range(1, kernel.N_STATE):
-        y = y + row[j] * z[j]
-    return y + direct * ground if direct != 0.0 else y
+def _row_values(rows, direct, z, ground):
+    """y = rows . z + direct a_g for stacked rows (k, m) and states z (m, ...), each summed left
+    to right as the kernel's stepper sums it (numpy's elementwise products and sums round as
+    Python's floats do, without fused multiply-adds), so that from equal states the outputs
+    are equal, bit for bit. The states at rest are left out: their products are +-0."""
+    shape = (len(rows),) + (1,) * (z.ndim - 1)
+    y = rows[:, 0].reshape(shape) * z[0]
+    for j in range(1, len(z)):
+        y += rows[:, j].reshape(shape) * z[j]
+    if np.any(direct != 0.0):
+        y += direct.reshape(shape) * ground
+    return y
 
 
 def _evaluate(model, ground, slope, step, names, peaks_only, progress):
@@ -190,7 +199,7 @@ def _evaluate(model, ground, slope, step, names, peaks_only, progress):
     # FmuRunner.peaks reads the FMU's running peaks (every substep) only when every output
     # asked for has one; otherwise max |output| over the communication points, for all
     every_substep = peaks_only and all(x in PEAK_OF for x in names)
-    rows, direct = model.rows[need_rows], model.direct[need_rows]
+    position = {state: k for k, state in enumerate(act)}  # output index -> moving state
     out = None if peaks_only else np.zeros((nrun, n + 1, len(names)))
     peak = np.zeros((nrun, len(names)))
     z = np.zeros((nrun, m))
@@ -202,19 +211,27 @@ def _evaluate(model, ground, slope, step, names, peaks_only, progress):
         force = start[:, :, None] * model.ga
         if r is not None:
             force += r[:, :, None] * model.gr
-        states = model.solve(force, z)
-        if not np.all(np.isfinite(states)):
-            bad = first + int(np.flatnonzero(~np.all(np.isfinite(states), axis=(0, 2)))[0]) // s
-            raise BatchError(f"the state after step {bad + 1} (t = {(bad + 1) * step:g} s) is "
-                             "not finite: an input too large for the model")
+        with np.errstate(all="ignore"):  # a non-finite result is refused below
+            states = model.solve(force, z)
+            zs = np.moveaxis(states, 2, 0)  # (moving state, run, substep)
+            ys = _row_values(model.rows_active, model.direct, zs, end)
+        finite = np.all(np.isfinite(zs), axis=(0, 1)) & np.all(np.isfinite(ys), axis=(0, 1))
+        if not np.all(finite):  # the FMU discards such a step (outputs or state not finite)
+            bad = first + int(np.flatnonzero(~finite)[0]) // s
+            raise BatchError(f"the state or an output after step {bad + 1} (t = "
+                             f"{(bad + 1) * step:g} s) is not finite: an input too large for "
+                             "the model")
         z = states[:, -1]
-        full = np.zeros((kernel.N_STATE,) + states.shape[:2])
-        full[act] = np.moveaxis(states, 2, 0)
-        ys = [_row_value(row, d, full, end) for row, d in zip(rows, direct)]
+        ys = ys[need_rows]
         for j, (name, base) in enumerate(zip(names, bases)):
-            series = (full[STATE_OUTPUTS.index(base)] if base in STATE_OUTPUTS else
-                      ys[need_rows.index(ROW_OUTPUTS.index(base))])
-            if name in BASE_OF or every_substep:  # a running peak: over every substep end
+            if base in STATE_OUTPUTS:
+                k = position.get(STATE_OUTPUTS.index(base))
+                series = zs[k] if k is not None else np.zeros_like(end)
+            else:
+                series = ys[need_rows.index(ROW_OUTPUTS.index(base))]
+            if out is None and every_substep:  # the FMU's running peak, at the end
+                peak[:, j] = np.maximum(peak[:, j], np.max(np.abs(series), axis=1))
+            elif name in BASE_OF:  # a running peak: over every substep end
                 running = np.maximum(np.maximum.accumulate(np.abs(series), axis=1),
                                      peak[:, j:j + 1])
                 peak[:, j] = running[:, -1]
@@ -244,10 +261,10 @@ def _one_blas_thread():
     return _CONTROLLER[0].limit(limits=1, user_api="blas")
 
 
-def simulate(params, inputs, step, names, peaks_only=False, progress=None):
+def simulate(params, inputs, step, names, peaks_only=False, progress=None, per_run=False):
     """Runs of the parameter sets ``params`` (a list of dicts, one per run) under ``inputs``
-    (one sequence for all runs, or one per run: FmuRunner-style values or (value, slope) rows)
-    with the communication step ``step``. Returns the outputs ``names`` at t_0 and after every
+    (FmuRunner-style values or (value, slope) rows per step: one sequence for all runs, or with
+    ``per_run`` an array of them, one per run) with the communication step ``step``. Returns the outputs ``names`` at t_0 and after every
     step, shape (runs, steps + 1, names), or with ``peaks_only`` max |output| per run (over
     every substep for the outputs the FMU tracks, as ``FmuRunner.peaks``), shape (runs, names).
     Runs with the same parameter set share one map and one solve."""
@@ -258,8 +275,8 @@ def simulate(params, inputs, step, names, peaks_only=False, progress=None):
     if not (step > 0 and math.isfinite(step)):
         raise BatchError(f"communication step size {step!r} must be positive and finite")
     sets = [parameters(p) for p in params]
-    ground, slope = split_inputs(inputs)
-    if ground.ndim == 1:
+    ground, slope = split_inputs(inputs, per_run)
+    if not per_run:
         ground = np.broadcast_to(ground, (len(sets), len(ground)))
         slope = None if slope is None else np.broadcast_to(slope, ground.shape)
     if ground.shape[0] != len(sets):
@@ -279,11 +296,16 @@ def simulate(params, inputs, step, names, peaks_only=False, progress=None):
     return result
 
 
-def sweep_points(points, inputs, step, names, on_result, chunk=64):
+#: sweep points per call of simulate (and per report to the sweep's partial log)
+SWEEP_CHUNK = 64
+
+
+def sweep_points(points, inputs, step, names, on_result, chunk=None):
     """The peaks of every sweep point (objects with ``index`` and ``params``) under the one
     ``inputs``, as ``FmuRunner.peaks`` gives them, reported by ``on_result(index, peaks)`` a
     chunk at a time (so an interrupted sweep keeps what was reported). A point's numbers do not
     depend on the chunk it is in: each parameter set has its own map and solve."""
+    chunk = chunk or SWEEP_CHUNK
     for first in range(0, len(points), chunk):
         part = points[first:first + chunk]
         peaks = simulate([p.params for p in part], inputs, step, names, peaks_only=True)

@@ -33,6 +33,7 @@ def _carry_out(job, out, scheduler=None, writing="the results", bad_input=()):
     build does."""
     import subprocess
     from .records import RecordError
+    from .batch import BatchError
     from .runner import FmuError
     from .scenario import ScenarioError
     try:
@@ -41,6 +42,9 @@ def _carry_out(job, out, scheduler=None, writing="the results", bad_input=()):
         return None, _error(err)
     except FmuError as err:
         print(f"isofmu: the FMU failed: {err}", file=sys.stderr)
+        return None, EXIT_FMU_FAILED
+    except BatchError as err:
+        print(f"isofmu: the batch engine failed: {err}", file=sys.stderr)
         return None, EXIT_FMU_FAILED
     except subprocess.CalledProcessError:
         print("isofmu: building an FMU failed (see the messages above)", file=sys.stderr)
@@ -203,11 +207,13 @@ def _run(args):
     if scenario is None:
         return code
     if scenario.sweep is not None:  # a sweep scenario: run its sweep with the defaults
-        return _run_sweep(scenario, args.out, args.fmu, quiet=args.quiet, check=args.check)
+        return _run_sweep(scenario, args.out, args.fmu, quiet=args.quiet, check=args.check,
+                          engine=args.engine or "auto")
     out, fmu, code = _out_and_fmu(args.out, args.fmu, scenario)
     if fmu is None:
         return code
-    summary, code = _carry_out(lambda: run(scenario, fmu, out, quiet=args.quiet), f"--out {out}")
+    summary, code = _carry_out(lambda: run(scenario, fmu, out, quiet=args.quiet,
+                                           engine=args.engine or "fmu"), f"--out {out}")
     if summary is None:
         return code
     print(format_summary(summary))
@@ -230,11 +236,11 @@ def _sweep(args):
         return _error(f"--workers {args.workers}: must be at least 1")
     return _run_sweep(scenario, args.out, args.fmu, workers=args.workers,
                       scheduler=args.scheduler, resume=args.resume, quiet=args.quiet,
-                      check=args.check)
+                      check=args.check, engine=args.engine)
 
 
 def _run_sweep(scenario, out_arg, fmu_arg, workers=None, scheduler=None, resume=False,
-               quiet=False, check=False):
+               quiet=False, check=False, engine="auto"):
     """``isofmu sweep``, and ``isofmu run`` on a sweep scenario (with the defaults)."""
     from .sweep import format_summary, run_sweep
 
@@ -243,7 +249,7 @@ def _run_sweep(scenario, out_arg, fmu_arg, workers=None, scheduler=None, resume=
         return code
     summary, code = _carry_out(
         lambda: run_sweep(scenario, fmu, out, workers=workers, scheduler=scheduler,
-                          resume=resume, quiet=quiet), f"--out {out}", scheduler)
+                          resume=resume, quiet=quiet, engine=engine), f"--out {out}", scheduler)
     if summary is None:
         return code
     print(format_summary(summary))
@@ -445,6 +451,9 @@ def main(argv=None):
     p.add_argument("--check", action="store_true",
                    help="exit with 1 if an [[expect]] bound is not met")
     p.add_argument("--fmu", help="FMU to run (default: dist/, built if missing or stale)")
+    p.add_argument("--engine", choices=("fmu", "batch"),
+                   help="fmu (default) or batch: the kernel's recurrence solved at once, "
+                        "linear cases only (a sweep scenario: as isofmu sweep, default auto)")
     p.set_defaults(func=_run)
     p = sub.add_parser("sweep", help="a scenario over a grid of parameters (its [sweep] table)")
     p.add_argument("scenario", help="scenario TOML file with a [sweep] table")
@@ -456,6 +465,9 @@ def main(argv=None):
     p.add_argument("--check", action="store_true",
                    help="exit with 1 if a [[sweep.expect]] bound is not met")
     p.add_argument("--fmu", help="FMU to run (default: dist/, built if missing or stale)")
+    p.add_argument("--engine", choices=("auto", "fmu", "batch"), default="auto",
+                   help="auto (default): the batch engine in this process when every point "
+                        "is linear and neither --workers nor --scheduler is given, else FMU runs")
     p.set_defaults(func=_sweep)
     p = sub.add_parser("design", help="check the equipment against the design guideline "
                                       "(eq. 22.26)")

@@ -16,6 +16,7 @@ from .model import OUTPUT_UNITS
 from .output import Staging, strict_json, write_text
 from .progress import Progress
 from .runner import FmuRunner
+from .scenario import ScenarioError
 
 
 def study_of(scenario):
@@ -23,12 +24,30 @@ def study_of(scenario):
     return time_history if scenario.frequency_response is None else frequency_response
 
 
-def run(scenario, fmu, out_dir, quiet=False):
+#: --engine of isofmu run: the FMU (the default) or the batch engine (linear cases only)
+ENGINES = ("fmu", "batch")
+
+
+def runner_of(scenario, fmu, engine):
+    """The runner of the engine: an FmuRunner, or a BatchRunner once every case is linear
+    (``batch.why_not``; else one ScenarioError line naming the case)."""
+    if engine == "batch":
+        from .batch import BatchRunner, why_not
+        for case in scenario.cases:
+            why = why_not(case.params)
+            if why is not None:
+                raise ScenarioError(f"{scenario.path}: --engine batch: case {case.name!r}: "
+                                    f"{why}")
+        return BatchRunner()
+    return FmuRunner(fmu, instance_name=scenario.name)
+
+
+def run(scenario, fmu, out_dir, quiet=False, engine="fmu"):
     """Run every case; write the results into out_dir. Returns the summary dict."""
     study = study_of(scenario)
     study.check(scenario)
     info = fmu_info(fmu)
-    runner = FmuRunner(fmu, instance_name=scenario.name)
+    runner = runner_of(scenario, fmu, engine)
     try:
         progress = Progress(study.total_steps(scenario), quiet, scenario.name)
         try:
@@ -41,6 +60,7 @@ def run(scenario, fmu, out_dir, quiet=False):
     expectations = study.check_expectations(scenario, result)
     with Staging(Path(out_dir)) as staging:
         summary = _summary(scenario, info)
+        summary["engine"] = engine
         files = study.write(scenario, staging.path, result, summary)
         summary["expectations"] = expectations
         files += study.plot(scenario, staging.path, result)
@@ -64,5 +84,7 @@ def _summary(scenario, info):
 def format_summary(summary):
     """The terminal table of a run's summary."""
     study = frequency_response if "frequency_response" in summary else time_history
-    return "\n".join([f"scenario {summary['scenario']}: FMU {summary['fmu']['guid']}"] +
+    engine = ("FMU" if summary.get("engine", "fmu") == "fmu" else
+              "batch engine (the kernel of FMU)")
+    return "\n".join([f"scenario {summary['scenario']}: {engine} {summary['fmu']['guid']}"] +
                      study.table_lines(summary) + expect.table_lines(summary["expectations"]))

@@ -172,16 +172,18 @@ def points_of(scenario, axes):
     return points
 
 
-def fingerprint(axes, points, accel, step, outputs, input_hold, fmu_guid):
+def fingerprint(axes, points, accel, step, outputs, input_hold, fmu_guid, engine="fmu"):
     """Identifies the sweep's results by what they are computed from, after parsing and
     resolving (so a comment in the scenario changes nothing, a changed record does): the axes,
-    every point's parameters, the ground-motion samples and step, the outputs, the input hold
-    and the FMU's GUID."""
+    every point's parameters, the ground-motion samples and step, the outputs, the input hold,
+    the FMU's GUID and the engine (the batch engine's peaks differ from the FMU's in the last
+    digits: a sweep is not resumed on the other engine)."""
     h = hashlib.sha256(json.dumps({
         "axes": [[a.name, a.values] for a in axes],
         "points": [[p.case, list(p.values), sorted(p.params.items())] for p in points],
         "step": float(step), "samples": len(accel), "outputs": list(outputs),
-        "input_hold": input_hold, "fmu": str(fmu_guid)}, sort_keys=True).encode())
+        "input_hold": input_hold, "fmu": str(fmu_guid), "engine": engine},
+        sort_keys=True).encode())
     h.update(np.ascontiguousarray(accel, dtype="<f8").tobytes())
     return h.hexdigest()[:16]
 
@@ -480,8 +482,37 @@ def plot(scenario, axes, points, peaks, found, out_dir):
     return save_figure(fig, out_dir / "sweep.png")
 
 
+#: --engine of isofmu sweep; "auto" is the default
+ENGINES = ("auto", "fmu", "batch")
+
+
+def choose_engine(engine, points, workers, scheduler):
+    """(engine, why) for the sweep. "auto" takes the batch engine (the FMU's peaks to 1e-12,
+    computed in this process some 50x faster than FMU runs on every core) when it applies to
+    every point (``batch.why_not``) and no executor was asked for; --workers and --scheduler
+    distribute FMU runs. "batch" refuses, in one line, a point or an executor it cannot take."""
+    from . import batch
+    if engine == "fmu":
+        return "fmu", "--engine fmu"
+    why = next((f"point {p.index} ({p.case}): {w}" for p in points
+                for w in [batch.why_not(p.params)] if w), None)
+    asked = "--scheduler" if scheduler else "--workers" if workers is not None else None
+    if engine == "batch":
+        if why:
+            raise ScenarioError(f"--engine batch: {why}")
+        if asked:
+            raise ScenarioError(f"--engine batch runs in this process; {asked} distributes "
+                                "FMU runs (drop it, or use --engine fmu)")
+        return "batch", "--engine batch"
+    if why:
+        return "fmu", f"auto: the FMU, since the batch engine does not apply to {why}"
+    if asked:
+        return "fmu", f"auto: the FMU, since {asked} distributes FMU runs"
+    return "batch", "auto: every point is linear; the batch engine (the FMU's peaks to 1e-12)"
+
+
 def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False, quiet=False,
-              client=None):
+              client=None, engine="auto"):
     """Run the sweep; returns the summary dict."""
     if scenario.frequency_response is not None:
         raise ScenarioError(f"{scenario.path}: [sweep] works on time-history scenarios, not "
@@ -491,26 +522,29 @@ def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
         raise ScenarioError(f"--workers {workers}: at most {MAX_WORKERS} on this machine "
                             f"({WORKERS_PER_CPU} per CPU)")
     points = points_of(scenario, axes)
+    engine, engine_note = choose_engine(engine, points, workers,
+                                        scheduler or (client is not None))
     info = fmu_info(fmu)
     outputs = scenario.outputs
     n = int(round(scenario.stop_time / scenario.step))
     accel = step_inputs(scenario.motion, np.arange(n) * scenario.step, scenario.input_hold)
     fp = fingerprint(axes, points, accel, scenario.step, outputs, scenario.input_hold,
-                     info["guid"])
+                     info["guid"], engine)
     out_dir = Path(out_dir)
     refuse_foreign(out_dir, FILES, keep=(PARTIAL, LOCK))
     out_dir.mkdir(parents=True, exist_ok=True)
     lock = _lock(out_dir)
     try:
         return _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, client,
-                           axes, expectations, points, info, outputs, n, accel, fp)
+                           axes, expectations, points, info, outputs, n, accel, fp,
+                           (engine, engine_note))
     finally:
         if lock is not None:
             lock.close()
 
 
 def _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, client, axes,
-                expectations, points, info, outputs, n, accel, fp):
+                expectations, points, info, outputs, n, accel, fp, engine=("fmu", "")):
     partial = out_dir / PARTIAL
     if resume and not partial.exists():
         done = _completed(out_dir, fp)
@@ -521,7 +555,10 @@ def _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, clien
     workers = min(workers or os.cpu_count() or 1, MAX_WORKERS, max(len(todo), 1))
 
     def execute(on_result):
-        if scheduler or client is not None:
+        if engine[0] == "batch":
+            from .batch import sweep_points
+            sweep_points(todo, accel, scenario.step, outputs, on_result)
+        elif scheduler or client is not None:
             run_dask(todo, fmu, accel, scenario.step, outputs, scheduler, on_result, client)
         else:
             run_local(todo, fmu, accel, scenario.step, outputs, workers, on_result)
@@ -541,7 +578,9 @@ def _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, clien
                  for a in axes],
         "cases": [c.name for c in scenario.cases], "outputs": outputs,
         "points": len(points), "computed_now": len(todo), "resumed": len(points) - len(todo),
-        "executor": f"dask {scheduler or 'client'}" if (scheduler or client) else
+        "engine": engine[0], "engine_choice": engine[1],
+        "executor": "the batch engine in this process" if engine[0] == "batch" else
+                    f"dask {scheduler or 'client'}" if (scheduler or client) else
                     f"{min(workers, max(len(todo), 1))} local process(es)",
         "wall_time_s": wall, "steps_per_point": n, "step_s": scenario.step,
         "input_hold": scenario.input_hold,

@@ -1,0 +1,260 @@
+"""The batch engine (``isofmu.batch``) against the FMU it stands in for: property-based random
+parameter sets (both integrators, substeps, both holds, fixed and isolated base), every shipped
+scenario's time histories, its maps against the kernel's, scipy's expm reference on El Centro,
+and what it refuses.
+
+Tolerance. The engine solves the FMU's recurrence with the same maps up to a few ulp, adding in
+another order, so states agree to 1e-12 of their peaks. An output that is a sum of cancelling
+terms (the equipment's acceleration, k_e/m_e (x_s - x_e) + ..., with terms up to 1e4 times
+itself when the equipment is stiff) carries its terms' round-off: there the FMU's own numbers
+are only that exact, and the peaks are compared to 1e-12 of the terms' size (``scale``). On
+the shipped scenarios (Table 22.2) every peak agrees to 1e-12 of itself."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from helpers import ELCENTRO_SCENARIO, FAST, SCENARIOS, physical_parameters
+from isofmu import batch
+from isofmu.fmu import kernel
+from isofmu.fmu.structure_interface import DEFAULTS, OUTPUT_NAMES, RUNNING_PEAKS
+from isofmu.motion import step_inputs
+from isofmu.runner import FmuRunner
+from reference import foh_response, mck
+
+NAMES = list(OUTPUT_NAMES)
+
+
+@pytest.fixture(scope="module")
+def fmu(fmu_path, unzipped):
+    with FmuRunner(fmu_path, "batch-ref", unzipped) as r:
+        yield r
+
+
+def scale_of(params, ref):
+    """Per output: its peak, or for a sum of terms the size of the terms (max over time of
+    sum_j |Y_ij z_j|), whichever is larger; a running peak takes its output's."""
+    pk = np.max(np.abs(ref), axis=0)
+    rows, _ = kernel.output_rows(params)
+    z = ref[:, :kernel.N_STATE]
+    terms = np.max(np.abs(z) @ np.abs(np.array(rows)).T, axis=0)
+    scale = pk.copy()
+    rows_at = slice(kernel.N_STATE, kernel.N_STATE + len(rows))
+    scale[rows_at] = np.maximum(pk[rows_at], terms)
+    for base, p in RUNNING_PEAKS.items():
+        scale[NAMES.index(p)] = max(scale[NAMES.index(p)], scale[NAMES.index(base)])
+    return np.where(scale > 0, scale, 1.0)
+
+
+@settings(FAST, max_examples=150)
+@given(params=physical_parameters(factor=10.0), integrator=st.sampled_from([1, 2]),
+       substeps=st.integers(1, 4), hold=st.sampled_from(["zero", "linear"]),
+       h=st.floats(1e-3, 0.1), n=st.integers(1, 120), seed=st.integers(0, 2**32 - 1))
+def test_batch_equals_the_fmu_over_random_parameter_sets(fmu, params, integrator, substeps,
+                                                        hold, h, n, seed):
+    params = dict(params, integrator=integrator, substeps=substeps)
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=n) * 3.0
+    inputs = a if hold == "zero" else np.column_stack(
+        [a, np.diff(np.append(a, rng.normal() * 3.0)) / h])
+    ref = fmu.run(inputs, h, NAMES, params=params)
+    got = batch.BatchRunner().run(inputs, h, NAMES, params=params)
+    peak = np.max(np.abs(ref), axis=0)
+    states = slice(0, kernel.N_STATE)
+    err_states = np.max(np.abs(got - ref), axis=0)[states]
+    assert np.all(err_states <= 1e-12 * np.where(peak > 0, peak, 1)[states]), err_states
+    err = np.abs(np.max(np.abs(got), axis=0) - peak) / scale_of(params, ref)
+    assert np.all(err <= 1e-12), dict(zip(NAMES, err))
+    # the running peaks as FmuRunner.peaks reads them, at every substep
+    tracked = list(RUNNING_PEAKS)
+    want = fmu.peaks(inputs, h, tracked, params=params)
+    have = batch.BatchRunner().peaks(inputs, h, tracked, params=params)
+    sc = scale_of(params, ref)[[NAMES.index(o) for o in tracked]]
+    assert np.all(np.abs(have - want) <= 1e-12 * sc), (have, want)
+
+
+def time_history_scenarios():
+    from isofmu.scenario import load
+    out = []
+    for path in sorted(SCENARIOS.glob("*.toml")):
+        s = load(path, warn=lambda line: None)
+        if s.frequency_response is None:
+            out.append(pytest.param(s, id=path.stem))
+    return out
+
+
+@pytest.mark.parametrize("scenario", time_history_scenarios())
+def test_every_shipped_scenario_batch_peaks_equal_the_fmu_to_1e12(fmu, scenario):
+    """Each case (each fifth point of a sweep) of every shipped time-history scenario: every
+    output's peak to 1e-12 of itself, the running peaks included."""
+    n = int(round(scenario.stop_time / scenario.step))
+    inputs = step_inputs(scenario.motion, np.round(np.arange(n) * scenario.step, 12),
+                         scenario.input_hold)
+    if scenario.sweep is not None:
+        from isofmu.sweep import axes_of, points_of
+        params = [p.params for p in points_of(scenario, axes_of(scenario)[0])][::5]
+    else:
+        params = [c.params for c in scenario.cases]
+    got = batch.simulate(params, inputs, scenario.step, NAMES, peaks_only=False)
+    for p, g in zip(params, got):
+        ref = fmu.run(inputs, scenario.step, NAMES, params=p)
+        pk, gp = np.max(np.abs(ref), axis=0), np.max(np.abs(g), axis=0)
+        rel = np.abs(gp - pk) / np.where(pk > 0, pk, 1.0)
+        assert np.all(rel <= 1e-12), dict(zip(NAMES, rel))
+
+
+def test_frequency_response_scenario_runs_equal_the_fmu(fmu):
+    """Three of the frequency-response scenario's harmonic runs (lowest, a middle, the highest
+    frequency), with the study's own steps (up to 178 000): peaks and fitted amplitudes."""
+    from isofmu.fmu import sampler
+    from isofmu.frequency_response import harmonic_steps
+    from isofmu.scenario import load
+    from isofmu.stats import fitted_amplitude
+    s = load(SCENARIOS / "frequency_response.toml")
+    fr = s.frequency_response
+    for omega in (fr.frequencies[0], fr.frequencies[len(fr.frequencies) // 3],
+                  fr.frequencies[-1]):
+        n = harmonic_steps(fr, omega)
+        h = (fr.settle + fr.measure) / n
+        t = np.arange(n + 1) * h
+        motion = sampler.Record(h, (fr.amplitude * np.sin(omega * t)).tolist(), "harmonic")
+        inputs = step_inputs(motion, t[:-1], s.input_hold)
+        p = s.cases[0].params
+        ref = fmu.run(inputs, h, NAMES, params=p)
+        got = batch.BatchRunner().run(inputs, h, NAMES, params=p)
+        scale = scale_of(p, ref)  # at 70 rad/s the equipment's 0.035 m/s2 is a cancelling sum
+        err = np.abs(np.max(np.abs(got), axis=0) - np.max(np.abs(ref), axis=0)) / scale
+        assert np.all(err <= 1e-12), (omega, dict(zip(NAMES, err)))
+        window = t >= fr.settle  # the study's statistic: the steady amplitude
+        for o in s.outputs:
+            j = NAMES.index(o)
+            want = fitted_amplitude(t[window], ref[window, j], omega)
+            have = fitted_amplitude(t[window], got[window, j], omega)
+            assert abs(have - want) <= 1e-12 * scale[j], (omega, o, have, want)
+
+
+def test_the_batch_map_is_the_kernels(fmu):
+    """scipy's exponential of kernel.exact_generator against kernel.exact_map (the FMU's own),
+    entry by entry, over parameter sets and steps; Newmark is kernel.newmark_map itself."""
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        p = dict(DEFAULTS)
+        for k in ("equipment.stiffness", "structure.stiffness", "bearing.stiffness",
+                  "equipment.mass", "structure.mass", "base.mass"):
+            p[k] *= 10 ** rng.uniform(-1, 1)
+        p["fixed_base"] = bool(rng.integers(2))
+        h = 10 ** rng.uniform(-3, -1)
+        model = batch._Model(p, h)
+        phi, ga, gr = (np.array(x) for x in kernel.exact_map(p, h))
+        a = model.active
+        for mine, theirs in ((model.phi, phi[np.ix_(a, a)]), (model.ga, ga[a]),
+                             (model.gr, gr[a])):
+            assert np.max(np.abs(mine - theirs)) <= 1e-14 * np.max(np.abs(theirs))
+        nm = batch._Model(dict(p, integrator=2), h)
+        phi, ga, gr = (np.array(x) for x in kernel.newmark_map(dict(p, integrator=2), h))
+        assert np.array_equal(nm.phi, phi[np.ix_(nm.active, nm.active)])
+
+
+def test_el_centro_equals_scipy_expm_reference(elcentro_scaled):
+    """Independent of the FMU: the exact response to the linearly interpolated record by scipy's
+    expm of the augmented system (tests/reference.py), Table 22.2, isolated and fixed."""
+    t, a = elcentro_scaled
+    rows = step_inputs(_record(a), t[:-1], "linear")
+    for fixed in (False, True):
+        _, _, acc = foh_response(*mck(fixed_base=fixed), a, 0.02)
+        got = batch.BatchRunner().run(rows, 0.02, ["equipment.acceleration",
+                                                   "structure.acceleration"],
+                                      params={"fixed_base": fixed})
+        ref = acc[:, :2]
+        assert np.allclose(np.max(np.abs(got), axis=0), np.max(np.abs(ref), axis=0),
+                           rtol=1e-9, atol=0)
+
+
+def _record(a):
+    from isofmu.fmu import sampler
+    return sampler.Record(0.02, list(map(float, a)), "elcentro")
+
+
+def test_many_records_of_one_case_equal_one_at_a_time():
+    """Records sharing a parameter set are solved together (one right-hand side each): the
+    same numbers as each alone, bit for bit; and a run cut into chunks (long records, many
+    substeps) equals the whole to round-off (1e-12 of each output's scale)."""
+    rng = np.random.default_rng(1)
+    a = rng.normal(size=(5, 300))
+    names = NAMES
+    together = batch.simulate([{}] * 5, a, 0.02, names, per_run=True)
+    for i in range(5):
+        assert np.array_equal(together[i], batch.BatchRunner().run(a[i], 0.02, names))
+    whole = batch.BatchRunner().run(a[0], 0.02, names, params={"substeps": 3})
+    keep = batch.CHUNK_VALUES
+    try:
+        batch.CHUNK_VALUES = 6 * 3 * 7  # 7 steps a chunk
+        chunked = batch.BatchRunner().run(a[0], 0.02, names, params={"substeps": 3})
+    finally:
+        batch.CHUNK_VALUES = keep
+    scale = scale_of(dict(DEFAULTS, substeps=3), whole)
+    assert np.all(np.max(np.abs(chunked - whole), axis=0) <= 1e-12 * scale)
+
+
+@pytest.mark.parametrize("params,message", [
+    ({"structure.mass": -1.0}, "parameter structure.mass = -1.0 is invalid: it must be positive"),
+    ({"substeps": 20000}, "substeps = 20000 is invalid"),
+    ({"newmark_gamma": 0.4, "integrator": 2}, "newmark_gamma = 0.4 is invalid"),
+])
+def test_refuses_what_the_fmu_refuses(params, message):
+    with pytest.raises(batch.BatchError, match=message):
+        batch.BatchRunner().run(np.zeros(3), 0.02, NAMES, params=params)
+
+
+def test_non_finite_input_and_state_are_refused():
+    with pytest.raises(batch.BatchError, match="not finite"):
+        batch.BatchRunner().run([0.0, math.nan], 0.02, NAMES)
+    with pytest.raises(batch.BatchError, match="after step 2 .* not finite"):
+        batch.BatchRunner().run([1e300, 1e308, 0.0], 0.02, NAMES)
+    with pytest.raises(KeyError, match="no output"):
+        batch.BatchRunner().run([0.0], 0.02, ["nothing"])
+
+
+def test_applicability_is_one_function(monkeypatch):
+    """Every parameter of today's interface is linear; a parameter the linear map does not read
+    (a future bearing law) at a value other than its default makes the case need the FMU, and
+    'auto' sweeps fall back to it."""
+    from isofmu.fmu.variables import INTEGER, parameter
+    from isofmu.sweep import Point, choose_engine
+    assert all(batch.why_not(dict(DEFAULTS, **{k: v})) is None
+               for k, v in (("fixed_base", True), ("integrator", 2), ("substeps", 7)))
+    law = parameter("bearing.model", 1, "bearing law (1 linear)", type=INTEGER, min=1, max=3)
+    monkeypatch.setitem(batch._VARIABLES, "bearing.model", law)
+    assert batch.why_not({"bearing.model": 1}) is None
+    why = batch.why_not({"bearing.model": 2})
+    assert why.startswith("parameter bearing.model = 2 (not its default 1) is outside")
+    points = [Point(0, "c", (), dict(DEFAULTS)), Point(1, "c", (), {"bearing.model": 2})]
+    engine, note = choose_engine("auto", points, None, None)
+    assert engine == "fmu" and "point 1 (c)" in note
+    with pytest.raises(Exception, match="--engine batch: point 1"):
+        choose_engine("batch", points, None, None)
+    assert choose_engine("auto", points[:1], None, None)[0] == "batch"
+    assert choose_engine("auto", points[:1], 2, None)[0] == "fmu"
+
+
+def test_isofmu_run_engine_batch_equals_the_fmu_run(tmp_path, fmu_path):
+    import json
+    from isofmu import cli
+    out = {}
+    for engine in ("fmu", "batch"):
+        out[engine] = tmp_path / engine
+        assert cli.main(["run", str(ELCENTRO_SCENARIO), "--quiet", "--check", "--engine",
+                         engine, "--out", str(out[engine]), "--fmu", str(fmu_path)]) == 0
+    s = {e: json.loads((out[e] / "summary.json").read_text()) for e in out}
+    assert s["fmu"]["engine"] == "fmu" and s["batch"]["engine"] == "batch"
+    for case, entry in s["fmu"]["cases"].items():
+        for o, pk in entry["peaks"].items():
+            mine = s["batch"]["cases"][case]["peaks"][o]
+            assert mine["peak"] == pytest.approx(pk["peak"], rel=1e-12, abs=0)
+            assert mine["time_s"] == pk["time_s"]
+        for o, v in entry["fmu_running_peaks"].items():
+            assert s["batch"]["cases"][case]["fmu_running_peaks"][o] == pytest.approx(
+                v, rel=1e-12, abs=0)
