@@ -296,23 +296,6 @@ def simulate(params, inputs, step, names, peaks_only=False, progress=None, per_r
     return result
 
 
-#: sweep points per call of simulate (and per report to the sweep's partial log)
-SWEEP_CHUNK = 64
-
-
-def sweep_points(points, inputs, step, names, on_result, chunk=None):
-    """The peaks of every sweep point (objects with ``index`` and ``params``) under the one
-    ``inputs``, as ``FmuRunner.peaks`` gives them, reported by ``on_result(index, peaks)`` a
-    chunk at a time (so an interrupted sweep keeps what was reported). A point's numbers do not
-    depend on the chunk it is in: each parameter set has its own map and solve."""
-    chunk = chunk or SWEEP_CHUNK
-    for first in range(0, len(points), chunk):
-        part = points[first:first + chunk]
-        peaks = simulate([p.params for p in part], inputs, step, names, peaks_only=True)
-        for p, values in zip(part, peaks):
-            on_result(p.index, values.tolist())
-
-
 class BatchRunner:
     """``FmuRunner``'s run/peaks contract on the batch engine, so a study drives either."""
 

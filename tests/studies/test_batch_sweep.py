@@ -1,5 +1,5 @@
 """`isofmu sweep` on the batch engine: the FMU's peaks to 1e-12, the engine 'auto' picks, a
-sweep.csv that does not depend on how the points were chunked, resuming an interrupted batch
+sweep.csv that is the same run again or point by point, resuming an interrupted batch
 sweep, and the refusals (an executor with --engine batch, resuming on the other engine)."""
 
 import json
@@ -46,15 +46,24 @@ def test_auto_with_workers_runs_the_fmu(tmp_path, fmu_path):
     assert s["engine"] == "fmu" and "--workers" in s["engine_choice"]
 
 
-def test_chunking_does_not_change_a_byte(tmp_path, fmu_path, monkeypatch):
-    path = coarse(tmp_path, count=7)
+def test_a_batch_sweep_is_the_same_byte_for_byte_run_again_or_point_by_point(tmp_path, fmu_path):
+    """Each point is its own map and solve: run twice, and with its points swept one by one
+    (one-value grids), the rows are identical."""
+    path = coarse(tmp_path, count=5)
     texts = []
-    for chunk in (1, 3, 64):
-        monkeypatch.setattr(batch, "SWEEP_CHUNK", chunk)
-        out = tmp_path / f"c{chunk}"
-        assert sweep(path, "--quiet", "--out", out, "--fmu", fmu_path) == 0
-        texts.append((out / "sweep.csv").read_bytes())
-    assert texts[0] == texts[1] == texts[2]
+    for k in range(2):
+        assert sweep(path, "--quiet", "--out", tmp_path / f"r{k}", "--fmu", fmu_path) == 0
+        texts.append((tmp_path / f"r{k}" / "sweep.csv").read_text())
+    assert texts[0] == texts[1]
+    rows = texts[0].splitlines()[1:]
+    for row in rows[::2]:
+        ratio = row.split(",")[2]
+        one = tmp_path / f"one{ratio}.toml"
+        one.write_text(path.read_text().split("[sweep]")[0] +
+                       f"[sweep]\nequipment.frequency_ratio = [{ratio}]\n")
+        assert sweep(one, "--quiet", "--out", tmp_path / f"o{ratio}", "--fmu", fmu_path) == 0
+        mine = (tmp_path / f"o{ratio}" / "sweep.csv").read_text().splitlines()[1]
+        assert mine.split(",")[2:] == row.split(",")[2:]
 
 
 def test_an_interrupted_batch_sweep_resumes(tmp_path, fmu_path, monkeypatch, capsys):
@@ -62,11 +71,10 @@ def test_an_interrupted_batch_sweep_resumes(tmp_path, fmu_path, monkeypatch, cap
     full = tmp_path / "full"
     assert sweep(path, "--quiet", "--out", full, "--fmu", fmu_path) == 0
     out = tmp_path / "out"
-    monkeypatch.setattr(batch, "SWEEP_CHUNK", 2)
     real, calls = batch.simulate, []
 
     def dying(*args, **kwargs):
-        if len(calls) == 2:
+        if len(calls) == 4:
             raise KeyboardInterrupt
         calls.append(1)
         return real(*args, **kwargs)
