@@ -33,8 +33,6 @@ appears here too.
 import math
 
 import numpy as np
-from scipy.linalg import expm
-from scipy.linalg.lapack import dtbtrs
 
 from .fmu import kernel
 from .fmu import structure_interface as interface
@@ -103,6 +101,7 @@ class _Model:
     that move (a fixed base's stay 0 from rest), the output rows, and the band of the solve."""
 
     def __init__(self, p, step):
+        from scipy.linalg import expm  # here: isofmu.batch imports fast (the CLI's handlers)
         self.substeps = s = p["substeps"]
         h = step / s  # as kernel.substep_map
         if p["integrator"] == interface.EXACT:
@@ -132,6 +131,7 @@ class _Model:
 
     def solve(self, force, z0):
         """States after every substep of force (R, K, m) from the states z0 (R, m)."""
+        from scipy.linalg.lapack import dtbtrs
         r, k, m = force.shape
         if m == 0:
             return force
@@ -256,6 +256,7 @@ def _one_blas_thread():
     of 0.04 ms (threadpoolctl; its controller, made once per process after scipy's BLAS is
     loaded, limits numpy's and scipy's)."""
     if not _CONTROLLER:
+        import scipy.linalg  # noqa: F401  (its BLAS loaded first, to be limited too)
         from threadpoolctl import ThreadpoolController
         _CONTROLLER.append(ThreadpoolController())
     return _CONTROLLER[0].limit(limits=1, user_api="blas")
