@@ -128,6 +128,7 @@ class _Model:
         self.pattern = pattern
         #: the output rows on the moving states (a resting state's products are all 0)
         self.rows_active = self.rows[:, a]
+        self.abs_rows = np.abs(self.rows_active)
 
     def solve(self, force, z0):
         """States after every substep of force (R, K, m) from the states z0 (R, m)."""
@@ -137,7 +138,9 @@ class _Model:
             return force
         rhs = force  # made for this solve: overwritten
         rhs[:, 0] += z0 @ self.phi.T
-        ab = np.tile(self.pattern, (k, 1)).T  # Fortran-ordered band, no copy
+        ab = np.empty((k, m, 2 * m))
+        ab[:] = self.pattern  # the block's columns, k times
+        ab = ab.reshape(k * m, 2 * m).T  # Fortran-ordered band, no copy
         x, info = dtbtrs(ab, rhs.reshape(r, k * m).T, uplo="L", diag="U", overwrite_b=1)
         if info != 0:  # cannot happen for a unit diagonal; said if LAPACK ever disagrees
             raise BatchError(f"LAPACK dtbtrs returned info = {info}")
@@ -190,6 +193,18 @@ def _row_values(rows, direct, z, ground):
     return y
 
 
+def _refuse_non_finite(model, zs, end, first, s, step):
+    """BatchError naming the first step whose state or outputs are not finite, if any."""
+    with np.errstate(all="ignore"):
+        ys = _row_values(model.rows_active, model.direct, zs, end)
+    finite = np.all(np.isfinite(zs), axis=(0, 1)) & np.all(np.isfinite(ys), axis=(0, 1))
+    if not np.all(finite):
+        bad = first + int(np.flatnonzero(~finite)[0]) // s
+        raise BatchError(f"the state or an output after step {bad + 1} (t = "
+                         f"{(bad + 1) * step:g} s) is not finite: an input too large for the "
+                         "model")
+
+
 def _evaluate(model, ground, slope, step, names, peaks_only, progress):
     """Outputs (R, n + 1, len(names)) or peaks (R, len(names)) of R runs of one model."""
     s, (nrun, n) = model.substeps, ground.shape
@@ -199,6 +214,7 @@ def _evaluate(model, ground, slope, step, names, peaks_only, progress):
     # FmuRunner.peaks reads the FMU's running peaks (every substep) only when every output
     # asked for has one; otherwise max |output| over the communication points, for all
     every_substep = peaks_only and all(x in PEAK_OF for x in names)
+    rows, direct = model.rows_active[need_rows], model.direct[need_rows]
     position = {state: k for k, state in enumerate(act)}  # output index -> moving state
     out = None if peaks_only else np.zeros((nrun, n + 1, len(names)))
     peak = np.zeros((nrun, len(names)))
@@ -214,15 +230,15 @@ def _evaluate(model, ground, slope, step, names, peaks_only, progress):
         with np.errstate(all="ignore"):  # a non-finite result is refused below
             states = model.solve(force, z)
             zs = np.moveaxis(states, 2, 0)  # (moving state, run, substep)
-            ys = _row_values(model.rows_active, model.direct, zs, end)
-        finite = np.all(np.isfinite(zs), axis=(0, 1)) & np.all(np.isfinite(ys), axis=(0, 1))
-        if not np.all(finite):  # the FMU discards such a step (outputs or state not finite)
-            bad = first + int(np.flatnonzero(~finite)[0]) // s
-            raise BatchError(f"the state or an output after step {bad + 1} (t = "
-                             f"{(bad + 1) * step:g} s) is not finite: an input too large for "
-                             "the model")
+            ys = _row_values(rows, direct, zs, end) if need_rows else None
+            # every output finite (what the FMU checks after each step): the states, and a
+            # bound on the rows not computed
+            bound = (model.abs_rows @ np.max(np.abs(zs), axis=(1, 2)) +
+                     np.abs(model.direct) * np.max(np.abs(end)))
+            ok = np.isfinite(np.sum(bound)) and np.max(bound) < 1e300
+        if not ok:  # the FMU discards such a step (outputs or state not finite)
+            _refuse_non_finite(model, zs, end, first, s, step)
         z = states[:, -1]
-        ys = ys[need_rows]
         for j, (name, base) in enumerate(zip(names, bases)):
             if base in STATE_OUTPUTS:
                 k = position.get(STATE_OUTPUTS.index(base))
