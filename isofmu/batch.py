@@ -48,8 +48,11 @@ LINEAR_PARAMETERS = interface.PHYSICAL + ("fixed_base", "integrator", "newmark_g
                                           "newmark_beta", "substeps")
 _VARIABLES = {v.name: v for v in interface.PARAMETERS}
 MAX_SUBSTEPS = _VARIABLES["substeps"].max
-#: most substep-values (states x right-hand sides) held at once; longer runs go in chunks
-CHUNK_VALUES = 1 << 21
+#: most substep-values (states x right-hand sides, and the bands) held at once; longer runs
+#: go in chunks of steps
+CHUNK_VALUES = 1 << 22
+#: most parameter sets evaluated together (their bands are held at once)
+FAMILY_SETS = 16
 ENGINE = "batch"
 METHOD = ("the kernel's step map as one banded triangular solve per parameter set (LAPACK "
           "dtbtrs, every record of that set at once)")
@@ -130,21 +133,42 @@ class _Model:
         self.rows_active = self.rows[:, a]
         self.abs_rows = np.abs(self.rows_active)
 
-    def solve(self, force, z0):
-        """States after every substep of force (R, K, m) from the states z0 (R, m)."""
+
+
+class _Family:
+    """Parameter sets with the same substeps and moving states, evaluated together: their
+    coefficients stacked (one entry per set) so that every step but the solve is one numpy
+    operation for all their runs; the solve is one banded triangular solve per set, every run
+    of the set a right-hand side."""
+
+    def __init__(self, models):
+        self.models = models
+        self.substeps, self.active = models[0].substeps, models[0].active
+        for name in ("phi", "ga", "gr", "rows_active", "direct", "abs_rows", "pattern"):
+            setattr(self, name, np.stack([getattr(m, name) for m in models]))
+
+    def solve(self, force, z0, set_of_run):
+        """States after every substep of force (Q, K, m) from the states z0 (Q, m), run q of
+        the set set_of_run[q]; force is overwritten."""
         from scipy.linalg.lapack import dtbtrs
-        r, k, m = force.shape
+        q, k, m = force.shape
         if m == 0:
             return force
-        rhs = force  # made for this solve: overwritten
-        rhs[:, 0] += z0 @ self.phi.T
-        ab = np.empty((k, m, 2 * m))
-        ab[:] = self.pattern  # the block's columns, k times
-        ab = ab.reshape(k * m, 2 * m).T  # Fortran-ordered band, no copy
-        x, info = dtbtrs(ab, rhs.reshape(r, k * m).T, uplo="L", diag="U", overwrite_b=1)
-        if info != 0:  # cannot happen for a unit diagonal; said if LAPACK ever disagrees
-            raise BatchError(f"LAPACK dtbtrs returned info = {info}")
-        return x.T.reshape(r, k, m)
+        force[:, 0] += np.einsum("qij,qj->qi", self.phi[set_of_run], z0)
+        band = np.empty((len(self.models), k, m, 2 * m))
+        band[:] = self.pattern[:, None]  # each set's block columns, k times
+        states = np.empty_like(force)
+        for f in range(len(self.models)):
+            runs = np.flatnonzero(set_of_run == f)
+            if not len(runs):
+                continue
+            ab = band[f].reshape(k * m, 2 * m).T  # Fortran-ordered band, no copy
+            rhs = np.ascontiguousarray(force[runs].reshape(len(runs), k * m)).T
+            x, info = dtbtrs(ab, rhs, uplo="L", diag="U", overwrite_b=1)
+            if info != 0:  # cannot happen for a unit diagonal; said if LAPACK ever disagrees
+                raise BatchError(f"LAPACK dtbtrs returned info = {info}")
+            states[runs] = x.T.reshape(len(runs), k, m)
+        return states
 
 
 def split_inputs(accel, per_run=False):
@@ -180,23 +204,24 @@ def _substep_inputs(ground, slope, step, s):
 
 
 def _row_values(rows, direct, z, ground):
-    """y = rows . z + direct a_g for stacked rows (k, m) and states z (m, ...), each summed left
-    to right as the kernel's stepper sums it (numpy's elementwise products and sums round as
-    Python's floats do, without fused multiply-adds), so that from equal states the outputs
-    are equal, bit for bit. The states at rest are left out: their products are +-0."""
-    shape = (len(rows),) + (1,) * (z.ndim - 1)
-    y = rows[:, 0].reshape(shape) * z[0]
+    """y = rows . z + direct a_g, per run: rows (Q, k, m), direct (Q, k), states z (m, Q, K),
+    ground (Q, K) -> (k, Q, K), each sum taken left to right as the kernel's stepper takes it
+    (numpy's elementwise products and sums round as Python's floats do, without fused
+    multiply-adds), so that from equal states the outputs are equal, bit for bit. The states
+    at rest are left out: their products are +-0."""
+    coef = np.moveaxis(rows, 0, 1)[..., None]  # (k, Q, m, 1)
+    y = coef[:, :, 0] * z[0]
     for j in range(1, len(z)):
-        y += rows[:, j].reshape(shape) * z[j]
+        y += coef[:, :, j] * z[j]
     if np.any(direct != 0.0):
-        y += direct.reshape(shape) * ground
+        y += direct.T[:, :, None] * ground
     return y
 
 
-def _refuse_non_finite(model, zs, end, first, s, step):
+def _refuse_non_finite(rows, direct, zs, end, first, s, step):
     """BatchError naming the first step whose state or outputs are not finite, if any."""
     with np.errstate(all="ignore"):
-        ys = _row_values(model.rows_active, model.direct, zs, end)
+        ys = _row_values(rows, direct, zs, end)
     finite = np.all(np.isfinite(zs), axis=(0, 1)) & np.all(np.isfinite(ys), axis=(0, 1))
     if not np.all(finite):
         bad = first + int(np.flatnonzero(~finite)[0]) // s
@@ -205,39 +230,44 @@ def _refuse_non_finite(model, zs, end, first, s, step):
                          "model")
 
 
-def _evaluate(model, ground, slope, step, names, peaks_only, progress):
-    """Outputs (R, n + 1, len(names)) or peaks (R, len(names)) of R runs of one model."""
-    s, (nrun, n) = model.substeps, ground.shape
-    act, m = model.active, len(model.active)
+def _evaluate(family, set_of_run, ground, slope, step, names, peaks_only, progress):
+    """Outputs (Q, n + 1, len(names)) or peaks (Q, len(names)) of Q runs of a family, run q
+    with the parameter set set_of_run[q]."""
+    s, (nrun, n) = family.substeps, ground.shape
+    act, m = family.active, len(family.active)
     bases = [BASE_OF.get(x, x) for x in names]
     need_rows = sorted({ROW_OUTPUTS.index(b) for b in bases if b in ROW_OUTPUTS})
     # FmuRunner.peaks reads the FMU's running peaks (every substep) only when every output
     # asked for has one; otherwise max |output| over the communication points, for all
     every_substep = peaks_only and all(x in PEAK_OF for x in names)
-    rows, direct = model.rows_active[need_rows], model.direct[need_rows]
+    ga, gr = family.ga[set_of_run][:, None, :], family.gr[set_of_run][:, None, :]
+    all_rows, all_direct = family.rows_active[set_of_run], family.direct[set_of_run]
+    rows, direct = all_rows[:, need_rows], all_direct[:, need_rows]
+    abs_rows = family.abs_rows[set_of_run]
     position = {state: k for k, state in enumerate(act)}  # output index -> moving state
     out = None if peaks_only else np.zeros((nrun, n + 1, len(names)))
     peak = np.zeros((nrun, len(names)))
     z = np.zeros((nrun, m))
-    chunk = max(1, CHUNK_VALUES // (s * max(m, 1) * nrun))
+    per_step = s * max(m, 1) * (nrun + 2 * m * len(family.models))
+    chunk = max(1, CHUNK_VALUES // per_step)
     for first in range(0, n, chunk):
         last = min(n, first + chunk)
         start, r, end = _substep_inputs(ground[:, first:last], None if slope is None else
                                         slope[:, first:last], step, s)
-        force = start[:, :, None] * model.ga
+        force = start[:, :, None] * ga
         if r is not None:
-            force += r[:, :, None] * model.gr
+            force += r[:, :, None] * gr
         with np.errstate(all="ignore"):  # a non-finite result is refused below
-            states = model.solve(force, z)
+            states = family.solve(force, z, set_of_run)
             zs = np.moveaxis(states, 2, 0)  # (moving state, run, substep)
             ys = _row_values(rows, direct, zs, end) if need_rows else None
             # every output finite (what the FMU checks after each step): the states, and a
             # bound on the rows not computed
-            bound = (model.abs_rows @ np.max(np.abs(zs), axis=(1, 2)) +
-                     np.abs(model.direct) * np.max(np.abs(end)))
+            big = np.max(np.abs(zs), axis=2).T[:, :, None]  # (run, state, 1)
+            bound = (abs_rows @ big)[:, :, 0] + np.abs(all_direct) * np.max(np.abs(end))
             ok = np.isfinite(np.sum(bound)) and np.max(bound) < 1e300
         if not ok:  # the FMU discards such a step (outputs or state not finite)
-            _refuse_non_finite(model, zs, end, first, s, step)
+            _refuse_non_finite(all_rows, all_direct, zs, end, first, s, step)
         z = states[:, -1]
         for j, (name, base) in enumerate(zip(names, bases)):
             if base in STATE_OUTPUTS:
@@ -281,10 +311,11 @@ def _one_blas_thread():
 def simulate(params, inputs, step, names, peaks_only=False, progress=None, per_run=False):
     """Runs of the parameter sets ``params`` (a list of dicts, one per run) under ``inputs``
     (FmuRunner-style values or (value, slope) rows per step: one sequence for all runs, or with
-    ``per_run`` an array of them, one per run) with the communication step ``step``. Returns the outputs ``names`` at t_0 and after every
-    step, shape (runs, steps + 1, names), or with ``peaks_only`` max |output| per run (over
+    ``per_run`` an array of them, one per run) with the communication step ``step``. Returns
+    the outputs ``names`` at t_0 and after every step, shape (runs, steps + 1, names), or with ``peaks_only`` max |output| per run (over
     every substep for the outputs the FMU tracks, as ``FmuRunner.peaks``), shape (runs, names).
-    Runs with the same parameter set share one map and one solve."""
+    Runs with the same parameter set share one map and one solve; sets with the same substeps
+    and moving states are evaluated together (their coefficients stacked)."""
     names = list(names)
     for name in names:
         if name not in interface.OUTPUT_NAMES:
@@ -300,16 +331,26 @@ def simulate(params, inputs, step, names, peaks_only=False, progress=None, per_r
         raise ValueError(f"{ground.shape[0]} input sequences for {len(sets)} parameter sets")
     if not (np.all(np.isfinite(ground)) and (slope is None or np.all(np.isfinite(slope)))):
         raise BatchError("an input is not finite")
-    groups = {}
-    for i, p in enumerate(sets):
-        groups.setdefault(_key(p), (p, []))[1].append(i)
+    distinct, set_of = {}, []
+    for p in sets:
+        set_of.append(distinct.setdefault(_key(p), (len(distinct), p))[0])
+    set_of = np.array(set_of)
     n = ground.shape[1]
     result = np.zeros((len(sets), len(names)) if peaks_only else (len(sets), n + 1, len(names)))
     with _one_blas_thread():
-        for p, runs in groups.values():
-            model = _Model(p, step)
-            result[runs] = _evaluate(model, ground[runs], None if slope is None else
-                                     slope[runs], step, names, peaks_only, progress)
+        models = [_Model(p, step) for _, p in distinct.values()]
+        families = {}
+        for f, model in enumerate(models):
+            families.setdefault((model.substeps, tuple(model.active)), []).append(f)
+        for members in families.values():
+            for part in range(0, len(members), FAMILY_SETS):
+                chosen = members[part:part + FAMILY_SETS]
+                local = {f: i for i, f in enumerate(chosen)}
+                runs = np.flatnonzero(np.isin(set_of, chosen))
+                family = _Family([models[f] for f in chosen])
+                result[runs] = _evaluate(
+                    family, np.array([local[f] for f in set_of[runs]]), ground[runs],
+                    None if slope is None else slope[runs], step, names, peaks_only, progress)
     return result
 
 

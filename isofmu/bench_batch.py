@@ -143,7 +143,8 @@ def main(argv=None):
     suite_steps = suite_runs.shape[0] * suite_runs.shape[1]
 
     print(f"El Centro NS, PGA 3.4155 m/s2, {n} steps of {dt} s; Table 22.2; best of "
-          f"{args.repeat} (median); one core\n")
+          f"{args.repeat} (median); one core; load average {os.getloadavg()[0]:.1f} on "
+          f"{os.cpu_count()} CPUs\n")
     os_jobs = [_job([table], [a], dt, [False], args.repeat),
                _job([p.params for p in points], [a] * len(points), dt,
                     [False] * len(points), max(2, args.repeat // 10)),

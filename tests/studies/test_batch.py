@@ -178,6 +178,20 @@ def _record(a):
     return sampler.Record(0.02, list(map(float, a)), "elcentro")
 
 
+def test_parameter_sets_evaluated_together_equal_each_alone(monkeypatch):
+    """Sets are stacked in families (same substeps and moving states) of FAMILY_SETS: a set's
+    numbers do not depend on its company, bit for bit (a sweep's rows are its points')."""
+    rng = np.random.default_rng(2)
+    a = rng.normal(size=200)
+    params = [dict(DEFAULTS, **{"equipment.stiffness": 8.258e6 * 10 ** x,
+                                "fixed_base": bool(i % 3 == 0), "substeps": 1 + (i % 2)})
+              for i, x in enumerate(rng.uniform(-1, 1, 11))]
+    monkeypatch.setattr(batch, "FAMILY_SETS", 2)
+    together = batch.simulate(params, a, 0.02, NAMES)
+    for p, t in zip(params, together):
+        assert np.array_equal(t, batch.BatchRunner().run(a, 0.02, NAMES, params=p))
+
+
 def test_many_records_of_one_case_equal_one_at_a_time():
     """Records sharing a parameter set are solved together (one right-hand side each): the
     same numbers as each alone, bit for bit; and a run cut into chunks (long records, many
