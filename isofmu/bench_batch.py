@@ -142,6 +142,9 @@ def main(argv=None):
     suite_runs = np.concatenate([suite_inputs, suite_inputs])
     suite_steps = suite_runs.shape[0] * suite_runs.shape[1]
 
+    from .bench import numpy_loop_cost
+    print(f"calibration: a plain-numpy loop of the recurrence takes "
+          f"{numpy_loop_cost(rec.accel, 5):.2f} us/step here (2.2 on a quiet machine, README)")
     print(f"El Centro NS, PGA 3.4155 m/s2, {n} steps of {dt} s; Table 22.2; best of "
           f"{args.repeat} (median); one core; load average {os.getloadavg()[0]:.1f} on "
           f"{os.cpu_count()} CPUs\n")
