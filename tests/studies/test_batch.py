@@ -88,20 +88,25 @@ def time_history_scenarios():
 
 @pytest.mark.parametrize("scenario", time_history_scenarios())
 def test_every_shipped_scenario_batch_peaks_equal_the_fmu_to_1e12(fmu, scenario):
-    """Each case (each fifth point of a sweep) of every shipped time-history scenario: every
-    output's peak to 1e-12 of itself, the running peaks included."""
-    n = int(round(scenario.stop_time / scenario.step))
-    inputs = step_inputs(scenario.motion, np.round(np.arange(n) * scenario.step, 12),
-                         scenario.input_hold)
-    if scenario.sweep is not None:
-        from isofmu.sweep import axes_of, points_of
-        params = [p.params for p in points_of(scenario, axes_of(scenario)[0])][::5]
+    """Each case (each fifth point of a sweep, every record x case of a suite) of every shipped
+    time-history scenario: every output's peak to 1e-12 of itself, running peaks included."""
+    from isofmu.sweep import axes_of, points_of
+    axes = axes_of(scenario)[0] if scenario.sweep is not None else []
+    if scenario.suite is not None:
+        from isofmu import suite
+        motions = suite.motions_of(scenario)
+        runs = [(p.params, *motions[p.motion]) for p in suite.points_of(scenario, axes)]
     else:
-        params = [c.params for c in scenario.cases]
-    got = batch.simulate(params, inputs, scenario.step, NAMES, peaks_only=False)
-    for p, g in zip(params, got):
-        ref = fmu.run(inputs, scenario.step, NAMES, params=p)
-        pk, gp = np.max(np.abs(ref), axis=0), np.max(np.abs(g), axis=0)
+        n = int(round(scenario.stop_time / scenario.step))
+        inputs = step_inputs(scenario.motion, np.round(np.arange(n) * scenario.step, 12),
+                             scenario.input_hold)
+        params = ([p.params for p in points_of(scenario, axes)][::5] if axes else
+                  [c.params for c in scenario.cases])
+        runs = [(p, inputs, scenario.step) for p in params]
+    for p, inputs, step in runs:
+        ref = fmu.run(inputs, step, NAMES, params=p)
+        got = batch.BatchRunner().run(inputs, step, NAMES, params=p)
+        pk, gp = np.max(np.abs(ref), axis=0), np.max(np.abs(got), axis=0)
         rel = np.abs(gp - pk) / np.where(pk > 0, pk, 1.0)
         assert np.all(rel <= 1e-12), dict(zip(NAMES, rel))
 
