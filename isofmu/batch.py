@@ -53,9 +53,6 @@ MAX_SUBSTEPS = _VARIABLES["substeps"].max
 CHUNK_VALUES = 1 << 22
 #: most parameter sets evaluated together (their bands are held at once)
 FAMILY_SETS = 16
-ENGINE = "batch"
-METHOD = ("the kernel's step map as one banded triangular solve per parameter set (LAPACK "
-          "dtbtrs, every record of that set at once)")
 
 
 class BatchError(RuntimeError):
@@ -357,7 +354,7 @@ def simulate(params, inputs, step, names, peaks_only=False, progress=None, per_r
 class BatchRunner:
     """``FmuRunner``'s run/peaks contract on the batch engine, so a study drives either."""
 
-    engine = ENGINE
+    engine = "batch"
 
     def run(self, accel, step, outputs, params=None, start_time=0.0, progress=None):
         """The outputs at t_0 and after every step, shape (len(accel) + 1, len(outputs))."""
