@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import engineering, motion, paths, spectra
+from . import engineering, motion, paths, spectra, units
 from .fmu import kernel
 from .fmu import structure_interface as interface
 from .fmu.variables import BOOLEAN, INTEGER
@@ -101,6 +101,7 @@ class Scenario:
     input_hold: str = "linear"  # motion.HOLDS: the input's shape over a communication step
     spectra: "SpectraSettings" = None  # [spectra]: the response spectra of a time history
     warnings: list = field(default_factory=list)  # one line each, said on stderr by load
+    report_units: units.Units = units.DEFAULT  # [report] units: what people read (isofmu.units)
     #: a record suite ([ground_motion] records): one SuiteRecord per file, run by isofmu.suite;
     #: motion is then None and step, stop_time 0 (each record has its own)
     suite: list = None
@@ -655,7 +656,7 @@ def spectra_settings(chk, table):
 # ----------------------------------------------------------------------------------------------
 
 TOP_KEYS = {"scenario", "model", "ground_motion", "simulation", "case", "expect",
-            "frequency_response", "sweep", "spectra"}
+            "frequency_response", "sweep", "spectra", "report"}
 SIMULATION_KEYS = {"stop_time", "step", "integrator", "substeps", "outputs", "input_hold",
                    "resample"}
 EXPECT_KEYS = {"case", "output", "stat", "min", "max", "after", "why"}
@@ -706,6 +707,7 @@ def _load(path, data):
     if scenario.motion is not None or scenario.suite is not None:
         scenario.spectra = spectra_settings(chk, chk.table(data, "top level", "spectra", {}))
     scenario.expectations = _expectations(chk, data, scenario)
+    scenario.report_units = units.parse(chk, chk.table(data, "top level", "report"))
     if scenario.motion is not None:
         scenario.warnings = list(scenario.motion.warnings)
     for rec in scenario.suite or ():
