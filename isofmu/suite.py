@@ -87,7 +87,7 @@ def check_expectations(scenario, stats):
 
 
 def run_suite(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False, quiet=False,
-              client=None):
+              client=None, engine="auto"):
     """Run every record x case (x sweep point); returns the summary dict."""
     axes, sweep_expect = (sweep.axes_of(scenario) if scenario.sweep is not None else ([], []))
     if sweep_expect:
@@ -103,11 +103,12 @@ def run_suite(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
                             "".join(f" x {len(a.values)}" for a in axes) +
                             f"): at most {sweep.MAX_POINTS} per suite")
     points = points_of(scenario, axes)
+    engine = sweep.choose_engine(engine, points, workers, scheduler or (client is not None))
     info = fmu_info(fmu)
     motions = motions_of(scenario)
     log_axes = [sweep.Axis("record", [r.name for r in scenario.suite], False)] + axes
     fp = sweep.fingerprint(log_axes, points, motions, scenario.outputs, scenario.input_hold,
-                           info["guid"])
+                           info["guid"], engine=engine[0])
     out_dir = Path(out_dir)
     refuse_foreign(out_dir, FILES, keep=(PARTIAL, sweep.LOCK))
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -121,12 +122,14 @@ def run_suite(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
         peaks, todo, workers, wall = sweep.compute(
             partial, fp, log_axes, points, fmu, motions, scenario.outputs, workers, scheduler,
             client, resume, Progress(len(points), quiet, scenario.name, unit="run"),
-            scenario.spectra)
+            scenario.spectra, engine[0])
         stats = statistics(scenario, axes, points, peaks)
         summary = _summary(scenario, info, axes, points, peaks, stats)
         summary.update(
             runs=len(points), computed_now=len(todo), resumed=len(points) - len(todo),
-            executor=sweep.executor_name(scheduler, client, workers), wall_time_s=wall,
+            engine=engine[0], engine_choice=engine[1],
+            executor=sweep.executor_name(scheduler, client, workers, engine[0]),
+            wall_time_s=wall,
             expectations=check_expectations(scenario, stats) if not axes else [],
             files=list(FILES), fingerprint=fp)
         _publish(scenario, out_dir, axes, points, peaks, stats, summary)

@@ -174,17 +174,20 @@ def points_of(scenario, axes):
     return points
 
 
-def fingerprint(axes, points, motions, outputs, input_hold, fmu_guid, spectra=None):
+def fingerprint(axes, points, motions, outputs, input_hold, fmu_guid, spectra=None,
+                engine="fmu"):
     """Identifies the sweep's results by what they are computed from, after parsing and
     resolving (so a comment in the scenario changes nothing, a changed record does): the axes,
     every point's parameters (and motion), the ground-motion samples and step of every motion
     [(inputs, step)], the outputs, the input hold and the FMU's GUID (and the spectra settings
-    a spectral value is computed with)."""
+    a spectral value is computed with), and the engine (the batch engine's values differ from
+    the FMU's in the last digits: a log is not resumed on the other engine)."""
     definition = {
         "axes": [[a.name, a.values] for a in axes],
         "points": [[p.case, list(p.values), sorted(p.params.items())] +
                    ([p.motion] if len(motions) > 1 else []) for p in points],
-        "outputs": list(outputs), "input_hold": input_hold, "fmu": str(fmu_guid)}
+        "outputs": list(outputs), "input_hold": input_hold, "fmu": str(fmu_guid),
+        "engine": engine}
     if any(o in engineering.SWEEP_METRICS for o in outputs) and spectra is not None:
         definition["spectra"] = [spectra.dampings[0], spectra.broadening]
     if len(motions) == 1:
@@ -547,8 +550,38 @@ def plot(scenario, axes, points, peaks, found, out_dir):
                          scenario.description or scenario.name, scenario.report_units)
 
 
+#: --engine of isofmu sweep; "auto" is the default
+ENGINES = ("auto", "fmu", "batch")
+
+
+def choose_engine(engine, points, workers, scheduler):
+    """(engine, why) for a sweep or suite. "auto" takes the batch engine (the FMU's peaks to
+    1e-12, in this process, tens of times faster than FMU runs on every core) when it applies
+    to every point (``batch.why_not``) and no executor was asked for; --workers and
+    --scheduler distribute FMU runs. "batch" refuses, in one line, a point or an executor it
+    cannot take."""
+    from . import batch
+    if engine == "fmu":
+        return "fmu", "--engine fmu"
+    why = next((f"point {p.index} ({p.case}): {w}" for p in points
+                for w in [batch.why_not(p.params)] if w), None)
+    asked = "--scheduler" if scheduler else "--workers" if workers is not None else None
+    if engine == "batch":
+        if why:
+            raise ScenarioError(f"--engine batch: {why}")
+        if asked:
+            raise ScenarioError(f"--engine batch runs in this process; {asked} distributes "
+                                "FMU runs (drop it, or use --engine fmu)")
+        return "batch", "--engine batch"
+    if why:
+        return "fmu", f"auto: the FMU, since the batch engine does not apply to {why}"
+    if asked:
+        return "fmu", f"auto: the FMU, since {asked} distributes FMU runs"
+    return "batch", "auto: every point is linear; the batch engine (the FMU's peaks to 1e-12)"
+
+
 def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False, quiet=False,
-              client=None):
+              client=None, engine="auto"):
     """Run the sweep; returns the summary dict."""
     if scenario.frequency_response is not None:
         raise ScenarioError(f"{scenario.path}: [sweep] works on time-history scenarios, not "
@@ -558,27 +591,28 @@ def run_sweep(scenario, fmu, out_dir, workers=None, scheduler=None, resume=False
         raise ScenarioError(f"--workers {workers}: at most {MAX_WORKERS} on this machine "
                             f"({WORKERS_PER_CPU} per CPU)")
     points = points_of(scenario, axes)
+    engine = choose_engine(engine, points, workers, scheduler or (client is not None))
     info = fmu_info(fmu)
     outputs = scenario.outputs
     n = int(round(scenario.stop_time / scenario.step))
     accel = step_inputs(scenario.motion, np.arange(n) * scenario.step, scenario.input_hold)
     motions = [(accel, scenario.step)]
     fp = fingerprint(axes, points, motions, outputs, scenario.input_hold, info["guid"],
-                     scenario.spectra)
+                     scenario.spectra, engine[0])
     out_dir = Path(out_dir)
     refuse_foreign(out_dir, FILES, keep=(PARTIAL, LOCK))
     out_dir.mkdir(parents=True, exist_ok=True)
     lock = _lock(out_dir)
     try:
         return _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, client,
-                           axes, expectations, points, info, outputs, n, motions, fp)
+                           axes, expectations, points, info, outputs, n, motions, fp, engine)
     finally:
         if lock is not None:
             lock.close()
 
 
 def _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, client, axes,
-                expectations, points, info, outputs, n, motions, fp):
+                expectations, points, info, outputs, n, motions, fp, engine=("fmu", "")):
     partial = out_dir / PARTIAL
     if resume and not partial.exists():
         done = _completed(out_dir, fp)
@@ -587,7 +621,7 @@ def _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, clien
     peaks, todo, workers, wall = compute(partial, fp, axes, points, fmu, motions, outputs,
                                          workers, scheduler, client, resume,
                                          Progress(len(points), quiet, scenario.name,
-                                                  unit="point"), scenario.spectra)
+                                                  unit="point"), scenario.spectra, engine[0])
 
     found = findings(scenario, axes, points, peaks)
     summary = {
@@ -596,7 +630,8 @@ def _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, clien
                  for a in axes],
         "cases": [c.name for c in scenario.cases], "outputs": outputs,
         "points": len(points), "computed_now": len(todo), "resumed": len(points) - len(todo),
-        "executor": executor_name(scheduler, client, workers),
+        "engine": engine[0], "engine_choice": engine[1],
+        "executor": executor_name(scheduler, client, workers, engine[0]),
         "wall_time_s": wall, "steps_per_point": n, "step_s": scenario.step,
         "input_hold": scenario.input_hold,
         "ground_motion": scenario.motion_info, "findings": found,
@@ -609,18 +644,26 @@ def _run_locked(scenario, fmu, out_dir, workers, scheduler, resume, quiet, clien
 
 
 def compute(partial, fp, axes, points, fmu, motions, outputs, workers, scheduler, client, resume,
-            progress, spectra=None):
+            progress, spectra=None, engine="fmu"):
     """The values of every point, {index: values} (``engineering.point_values``: peaks, and
     spectral values with the ``spectra`` settings), run on local processes or Dask
     (``scheduler`` or ``client``), each finished point appended to the ``partial`` log at once;
     with ``resume`` the points the log already holds are not run again. Returns (values, the
-    points run now, the local workers used, wall time in s). Shared by sweeps and suites."""
+    points run now, the local workers used, wall time in s). Shared by sweeps and suites. With
+    ``engine`` "batch" the points run in this process on the batch engine instead."""
     peaks = read_partial(partial, fp, points, len(outputs)) if resume else {}
     todo = [p for p in points if p.index not in peaks]
     workers = min(workers or os.cpu_count() or 1, MAX_WORKERS, max(len(todo), 1))
 
     def execute(on_result):
-        if scheduler or client is not None:
+        if engine == "batch":  # each point as a worker computes it, on a BatchRunner
+            from .batch import BatchRunner
+            runner = BatchRunner()
+            for p in todo:
+                accel, step = motions[p.motion]
+                on_result(p.index, engineering.point_values(runner, accel, step, outputs,
+                                                            p.params, spectra))
+        elif scheduler or client is not None:
             run_dask(todo, fmu, motions, outputs, scheduler, on_result, client, spectra)
         else:
             run_local(todo, fmu, motions, outputs, workers, on_result, spectra)
@@ -633,8 +676,10 @@ def compute(partial, fp, axes, points, fmu, motions, outputs, workers, scheduler
     return peaks, todo, workers, time.perf_counter() - t0
 
 
-def executor_name(scheduler, client, workers):
+def executor_name(scheduler, client, workers, engine="fmu"):
     """What ran the points, for the summary."""
+    if engine == "batch":
+        return "the batch engine in this process"
     if scheduler or client is not None:
         return f"dask {scheduler or 'client'}"
     return f"{workers} local process(es)"
