@@ -41,7 +41,10 @@ from .fmu import structure_interface as interface
 STATE_OUTPUTS = interface.OUTPUT_NAMES[:kernel.N_STATE]
 PEAK_OF = dict(interface.RUNNING_PEAKS)          # output -> the output tracking max |output|
 BASE_OF = {peak: base for base, peak in PEAK_OF.items()}
-ROW_OUTPUTS = tuple(n for n in interface.OUTPUT_NAMES[kernel.N_STATE:] if n not in BASE_OF)
+ROW_OUTPUTS = kernel.ROW_NAMES
+#: the nonlinear bearing's outputs (plastic displacement, slip state, dissipated energy): 0
+#: under the linear law, the only one the batch engine runs
+ZERO_OUTPUTS = kernel.BEARING_NAMES
 #: what the kernel's linear step map and output rows read; any other parameter (a bearing law
 #: of a future interface, say) must keep its default for the batch engine to apply
 LINEAR_PARAMETERS = interface.PHYSICAL + ("fixed_base", "integrator", "newmark_gamma",
@@ -270,6 +273,8 @@ def _evaluate(family, set_of_run, ground, slope, step, names, peaks_only, progre
             if base in STATE_OUTPUTS:
                 k = position.get(STATE_OUTPUTS.index(base))
                 series = zs[k] if k is not None else np.zeros_like(end)
+            elif base in ZERO_OUTPUTS:
+                series = np.zeros_like(end)
             else:
                 series = ys[need_rows.index(ROW_OUTPUTS.index(base))]
             if out is None and every_substep:  # the FMU's running peak, at the end

@@ -105,6 +105,10 @@ def test_every_shipped_scenario_batch_peaks_equal_the_fmu_to_1e12(fmu, scenario)
         params = ([p.params for p in points_of(scenario, axes)][::5] if axes else
                   [c.params for c in scenario.cases])
         runs = [(p, inputs, scenario.step) for p in params]
+    runs = [r for r in runs if batch.why_not(r[0]) is None]  # nonlinear bearings: the FMU's
+    if not runs:
+        assert all(batch.why_not(c.params) for c in scenario.cases)
+        pytest.skip("every case has a nonlinear bearing: the batch engine does not apply")
     for p, inputs, step in runs:
         ref = fmu.run(inputs, step, NAMES, params=p)
         got = batch.BatchRunner().run(inputs, step, NAMES, params=p)
