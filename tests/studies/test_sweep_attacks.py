@@ -284,23 +284,27 @@ def _children(pid):
 
 
 def _wait_for_workers(p, timeout=60.0):
-    """Until the sweep has spawned its pool (it is then past its imports and in the run): a
-    readiness signal that holds on a loaded machine, where a fixed sleep did not."""
+    """Until both pool workers have loaded the FMU (so each is past its set-up, which makes it
+    end with its parent, and in the run): a readiness signal that holds on a loaded machine,
+    where a fixed sleep did not. (A parent killed while a worker is still importing leaves
+    that worker to end only when it finds the pool's pipe closed.)"""
     import time
-    def workers():  # the pool's spawned interpreters, not a short-lived helper process
+    def ready():  # the pool's spawned interpreters, set up: past init_worker, FMU loaded
         found = []
         for kid in _children(p.pid):
             try:
                 with open(f"/proc/{kid}/cmdline", "rb") as f:
-                    if b"spawn_main" in f.read():
+                    if b"spawn_main" not in f.read():
+                        continue  # a short-lived helper process, the resource tracker
+                with open(f"/proc/{kid}/maps") as f:
+                    if "IsolatedStructureEquipment.so" in f.read():
                         found.append(kid)
             except OSError:
                 pass
         return found
     deadline = time.time() + timeout
-    while len(workers()) < 2 and time.time() < deadline and p.poll() is None:
+    while len(ready()) < 2 and time.time() < deadline and p.poll() is None:
         time.sleep(0.05)
-    time.sleep(0.5)  # the pool's workers start loading the FMU
 
 
 def _start_sweep(tmp_path, fmu_path, k):
