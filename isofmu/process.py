@@ -149,7 +149,11 @@ def init_worker(poll_seconds=1.0):
     """For a pool worker, first thing in its initializer: ignore SIGINT, and end (SIGKILL on
     Linux, else os._exit from a watchdog thread) when the parent process ends."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    parent = os.getppid()
+    from multiprocessing import parent_process
+    # the pid multiprocessing started us from: a parent killed while this worker was still
+    # importing has left getppid() pointing at init (or a subreaper) already
+    started_by = parent_process()
+    parent = started_by.pid if started_by is not None and started_by.pid else os.getppid()
     libc = _libc()
     if libc and sys.platform.startswith("linux") and hasattr(libc, "prctl"):
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
