@@ -8,15 +8,15 @@ Newmark 1/2, 1/4) in this environment, on one core:
 * a suite of 100 synthetic Kanai-Tajimi records x 2 cases, isolated and fixed base (<= 2 s);
 * how the batch cost grows with the record's length and with the number of points.
 
-OpenSeesPy loads only with LD_LIBRARY_PATH naming its libraries, so its part runs in a child
-process of the same interpreter (``--opensees``: jobs as JSON on stdin, timings out). Times are
+OpenSeesPy loads only with LD_LIBRARY_PATH naming its libraries, so its part (the model of
+``isofmu.opensees``) runs in a child process of the same interpreter (``--opensees``: jobs as
+JSON on stdin, timings out). Times are
 the best of ``--repeat`` runs (the machine is shared: medians are printed beside them)."""
 
 import argparse
 import json
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -38,70 +38,34 @@ def timed(fn, repeat):
     return min(times), statistics.median(times), result
 
 
-# -- OpenSeesPy, in a child process ----------------------------------------------------------
-
-def _opensees_run(ops, p, samples, dt, fixed_base, path):
-    """One run as OpenSees users write it: the 3-DoF model of eq. 22.11 (zeroLength elements of
-    Elastic(k, c)), UniformExcitation of the record, Newmark 1/2, 1/4, analyze(N, dt), the
-    absolute accelerations' envelope recorded (-timeSeries); returns their absolute peaks
-    (equipment, structure, base)."""
-    ops.wipe()
-    ops.model("basic", "-ndm", 1, "-ndf", 1)
-    for node in range(4):
-        ops.node(node, 0.0)
-    ops.fix(0, 1)
-    if fixed_base:
-        ops.fix(1, 1)
-    for node, mass in ((1, "base.mass"), (2, "structure.mass"), (3, "equipment.mass")):
-        ops.mass(node, p[mass])
-    for tag, (name, i, j) in enumerate((("bearing", 0, 1), ("structure", 1, 2),
-                                        ("equipment", 2, 3)), start=1):
-        ops.uniaxialMaterial("Elastic", tag, p[f"{name}.stiffness"], p[f"{name}.damping"])
-        ops.element("zeroLength", tag, i, j, "-mat", tag, "-dir", 1)
-    ops.timeSeries("Path", 1, "-dt", dt, "-values", *samples, samples[-1])
-    ops.pattern("UniformExcitation", 1, 1, "-accel", 1)
-    ops.recorder("EnvelopeNode", "-file", path, "-timeSeries", 1, "-node", 3, 2, 1, "-dof", 1,
-                 "accel")
-    ops.constraints("Plain")
-    ops.numberer("Plain")
-    ops.system("FullGeneral")
-    ops.algorithm("Linear")
-    ops.integrator("Newmark", 0.5, 0.25)
-    ops.analysis("Transient")
-    ops.analyze(len(samples) - 1, dt)
-    ops.wipe()  # closes the recorder: the envelope is written
-    return [float(x) for x in Path(path).read_text().split()[-3:]]
-
+# -- OpenSeesPy, in a child process (isofmu.opensees) -----------------------------------------
 
 def opensees_worker():
     """The child: for each job {params: [...], records: [[...]], dt, fixed: [...], repeat},
-    the best and median seconds of its runs and the peaks of the last."""
-    import openseespy.opensees as ops
+    the best and median seconds of its runs (isofmu.opensees.envelope: the model set up, one
+    analyze(N, dt), the envelope recorded) and the peaks of the last."""
+    from . import opensees as model
+    ops = model.load()
     jobs = json.load(sys.stdin)
     out = []
     with tempfile.TemporaryDirectory() as tmp:
         path = str(Path(tmp) / "envelope.out")
         for job in jobs:
             def all_runs():
-                return [_opensees_run(ops, p, rec, job["dt"], fixed, path)
+                return [model.envelope(ops, p, rec, job["dt"], fixed, path)
                         for p, rec, fixed in zip(job["params"], job["records"], job["fixed"])]
             best, median, peaks = timed(all_runs, job["repeat"])
             out.append({"best": best, "median": median, "peaks": peaks})
-    json.dump(out, sys.stdout)
+    model.reply(out)
 
 
 def opensees(jobs):
-    from importlib.util import find_spec
-    spec = find_spec("openseespylinux")
-    if spec is None:
+    """The jobs' timings and peaks from OpenSeesPy on one thread, or None without it."""
+    from . import opensees as model
+    if model.library_dir() is None:
         return None
-    lib = Path(spec.origin).parent / "lib"
-    env = dict(os.environ, LD_LIBRARY_PATH=f"{lib}:{os.environ.get('LD_LIBRARY_PATH', '')}",
-               OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-    run = subprocess.run([sys.executable, "-m", "isofmu.bench_batch", "--opensees"],
-                         input=json.dumps(jobs), capture_output=True, text=True, env=env,
-                         check=True)
-    return json.loads(run.stdout[run.stdout.index("["):])
+    return model.in_child("isofmu.bench_batch", jobs, ["--opensees"],
+                          env={"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})
 
 
 def _job(params, records, dt, fixed, repeat):

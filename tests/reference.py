@@ -135,22 +135,8 @@ def newmark_held_response(M, K, C, accel, h, gamma=0.5, beta=0.25, substeps=1):
 def opensees_response(p, samples, dt, fixed_base=False, step=None):
     """OpenSeesPy's Newmark-beta (1/2, 1/4) response of the same model to the record
     ``samples`` at dt (linear between samples), every ``step`` (default dt): (time, x (e, s, b),
-    absolute a (e, s, b)). OpenSeesPy loads only with LD_LIBRARY_PATH naming its libraries, so
-    it runs in a separate process (tests/opensees_model.py)."""
-    import json
-    import os
-    import subprocess
-    import sys
-    from importlib.util import find_spec
-    from pathlib import Path
-    lib = Path(find_spec("openseespylinux").origin).parent / "lib"
-    env = dict(os.environ, LD_LIBRARY_PATH=f"{lib}:{os.environ.get('LD_LIBRARY_PATH', '')}")
-    job = {"params": p, "samples": [float(a) for a in samples], "dt": dt,
-           "fixed_base": fixed_base, "step": step or dt}
-    run = subprocess.run([sys.executable, str(Path(__file__).with_name("opensees_model.py"))],
-                         input=json.dumps(job), capture_output=True, text=True, env=env,
-                         timeout=600)
-    if run.returncode != 0:
-        raise RuntimeError(f"OpenSees failed: {run.stderr.strip()[-2000:]}")
-    out = json.loads(run.stdout[run.stdout.index("{"):])
+    absolute a (e, s, b)). isofmu.opensees builds it from the parameters alone (OpenSees'
+    elements, not our matrices) and runs it in a separate process (LD_LIBRARY_PATH)."""
+    from isofmu import opensees
+    out = opensees.response(p, samples, dt, fixed_base, step=step)
     return np.array(out["time"]), np.array(out["x"]), np.array(out["a"])
