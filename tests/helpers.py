@@ -1,8 +1,13 @@
 """The one home of the helpers the tests share: where things are, driving an FMU instance step by
-step, reading a model description, running the FMU's code under ``python -S``, running the CLI,
-writing scenario files, and hypothesis settings. Fixtures live in conftest.py; the independent
-references (numpy/scipy, Table 22.2) in reference.py."""
+step, reading a model description, running the FMU's code under ``python -S``, running the CLI
+(``isofmu run``/``sweep``, a sweep on every executor or interrupted), reading its results
+(summary, CSV tables), the independent references shaped as the FMU's outputs, writing scenario
+files, and hypothesis settings. Session fixtures live in conftest.py, module fixtures that a
+test module imports (``elcentro_run``, ``fmu_path_of_any``) here; the independent references
+(numpy/scipy, Table 22.2) in reference.py."""
 
+import csv
+import json
 import subprocess
 import sys
 import zipfile
@@ -118,6 +123,88 @@ def isofmu_run(*args):
     """``isofmu run ARGS`` through cli.main: the exit code."""
     from isofmu import cli
     return cli.main(["run", *map(str, args)])
+
+
+def isofmu_sweep(*args):
+    """``isofmu sweep ARGS`` through cli.main: the exit code."""
+    from isofmu import cli
+    return cli.main(["sweep", *map(str, args)])
+
+
+def summary_of(out):
+    """The summary.json of a results folder, parsed."""
+    return json.loads((Path(out) / "summary.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def elcentro_run(fmu_path, tmp_path_factory):
+    """The default scenario (El Centro, isolated and fixed base) run once per test module:
+    (results folder, summary)."""
+    out = tmp_path_factory.mktemp("elcentro")
+    assert isofmu_run(ELCENTRO_SCENARIO, "--quiet", "--out", out, "--fmu", fmu_path) == 0
+    return out, summary_of(out)
+
+
+def reference_outputs(a, fixed_base):
+    """Table 22.2's scipy-expm response of eq. 22.11 (reference.foh_response) to ``a`` at 0.02 s,
+    linear between samples (isofmu run's default), as the FMU's outputs: (t, {output: history}). The
+    base shear and drift are those of the storey spring and dashpot; a fixed base moves with
+    the ground."""
+    from reference import TABLE_22_2, foh_response, mck
+    x, v, acc = foh_response(*mck(fixed_base=fixed_base), a, 0.02)
+    k_s, c_s = TABLE_22_2["structure.stiffness"], TABLE_22_2["structure.damping"]
+    if fixed_base:
+        drift, drift_rate = x[:, 1], v[:, 1]
+        base_disp, base_acc = np.zeros(len(x)), a
+    else:
+        drift, drift_rate = x[:, 1] - x[:, 2], v[:, 1] - v[:, 2]
+        base_disp, base_acc = x[:, 2], acc[:, 2]
+    return np.arange(len(x)) * 0.02, {
+        "structure.acceleration": acc[:, 1], "equipment.acceleration": acc[:, 0],
+        "base.displacement": base_disp, "base.acceleration": base_acc,
+        "structure.base_shear": k_s * drift + c_s * drift_rate, "structure.drift": drift}
+
+
+def read_table(path):
+    """(header, rows) of a CSV the tools write (sweep.csv, suite.csv, ...), as strings."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+def interrupt_after(monkeypatch, k):
+    """Make a sweep's k + 1st FMU run raise KeyboardInterrupt (as Ctrl-C would); the list of
+    (point index, record index) of the runs done before it, filled as they run."""
+    from isofmu import sweep
+    real, calls = sweep._worker_run, []
+
+    def dying(index, params, motion=0):
+        if len(calls) == k:
+            raise KeyboardInterrupt
+        calls.append((index, motion))
+        return real(index, params, motion)
+    monkeypatch.setattr(sweep, "_worker_run", dying)
+    return calls
+
+
+def on_every_executor(path, tmp_path, fmu_path):
+    """The results folders of the sweep (or suite) ``path`` run by 1 and by 2 local worker
+    processes and by the workers of a Dask LocalCluster (two processes), in that order."""
+    from distributed import LocalCluster
+    outs = []
+    for workers in (1, 2):
+        out = tmp_path / f"local{workers}"
+        assert isofmu_sweep(path, "--workers", workers, "--quiet", "--out", out, "--fmu",
+                            fmu_path) == 0
+        outs.append(out)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        out = tmp_path / "dask"
+        assert isofmu_sweep(path, "--scheduler", cluster.scheduler_address, "--quiet", "--out",
+                            out, "--fmu", fmu_path) == 0
+        outs.append(out)
+        assert summary_of(out)["executor"].startswith("dask tcp://")
+    return outs
 
 
 def write_scenario(tmp_path, text, name="s.toml"):

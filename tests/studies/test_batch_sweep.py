@@ -9,11 +9,8 @@ import numpy as np
 import pytest
 
 from helpers import coarse_sweep as coarse
-from isofmu import batch, cli, sweep as sweep_module
-
-
-def sweep(*args):
-    return cli.main(["sweep", *map(str, args)])
+from helpers import isofmu_sweep as sweep
+from isofmu import batch, sweep as sweep_module
 
 
 def peaks_of(out):

@@ -9,15 +9,15 @@ import re
 import shutil
 import subprocess
 from html.parser import HTMLParser
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from helpers import ELCENTRO_SCENARIO
+from helpers import ELCENTRO_SCENARIO, reference_outputs
+from helpers import elcentro_run as run  # noqa: F401 (the fixture, under this module's name)
 from helpers import isofmu_run as isofmu
 from isofmu import cli
-from reference import TABLE_22_2, foh_response, mck
+from reference import TABLE_22_2, mck
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="no chromium here (Debian: "
@@ -44,13 +44,6 @@ window.addEventListener('load', function () {
   document.body.appendChild(out);
 });
 </script>"""
-
-
-@pytest.fixture(scope="module")
-def run(fmu_path, tmp_path_factory):
-    out = tmp_path_factory.mktemp("report")
-    assert isofmu(ELCENTRO_SCENARIO, "--quiet", "--out", out, "--fmu", fmu_path) == 0
-    return out, json.loads((out / "summary.json").read_text())
 
 
 def render(page, tmp_path):
@@ -172,15 +165,13 @@ def test_the_peaks_and_reduction_ratios_are_the_references(run, elcentro_scaled)
     rows = {r[0]: r[1:] for r in table_with(page, "output")[1:]}
     ref = {}
     for fixed in (False, True):
-        M, K, C = mck(fixed_base=fixed)
-        x, v, acc = foh_response(M, K, C, elcentro_scaled[1], 0.02)
-        k_s, c_s = TABLE_22_2["structure.stiffness"], TABLE_22_2["structure.damping"]
-        shear = k_s * x[:, 1] + c_s * v[:, 1] if fixed else \
-            k_s * (x[:, 1] - x[:, 2]) + c_s * (v[:, 1] - v[:, 2])
-        ref[fixed] = {"Structure absolute acceleration [m/s²]": np.max(np.abs(acc[:, 1])),
-                      "Equipment absolute acceleration [m/s²]": np.max(np.abs(acc[:, 0])),
+        _, o = reference_outputs(elcentro_scaled[1], fixed)
+        ref[fixed] = {"Structure absolute acceleration [m/s²]":
+                          np.max(np.abs(o["structure.acceleration"])),
+                      "Equipment absolute acceleration [m/s²]":
+                          np.max(np.abs(o["equipment.acceleration"])),
                       "Base shear (superstructure on base mat) [kN]":
-                          np.max(np.abs(shear)) / 1e3}
+                          np.max(np.abs(o["structure.base_shear"])) / 1e3}
     for name in ref[False]:
         cells = rows[name]
         assert value(cells[0]) == pytest.approx(ref[False][name], rel=1e-4), name
@@ -306,16 +297,12 @@ def test_the_engineering_quantities_are_the_references(run, elcentro_scaled):
     isolated = next(t for t in page.tables if t[0][:3] == ["quantity", "maximum", "minimum"])
     rows = {r[0].split(" [")[0]: r[1:] for r in isolated[1:]}
     t = elcentro_scaled[0]
+    weight = (TABLE_22_2["structure.mass"] + TABLE_22_2["equipment.mass"]) * 9.80665
     refs = {}
     for fixed in (False, True):
-        M, K, C = mck(fixed_base=fixed)
-        x, v, _ = foh_response(M, K, C, elcentro_scaled[1], 0.02)
-        drift = x[:, 1] - (0 if fixed else x[:, 2])
-        k_s, c_s = TABLE_22_2["structure.stiffness"], TABLE_22_2["structure.damping"]
-        shear = k_s * drift + c_s * (v[:, 1] - (0 if fixed else v[:, 2]))
-        weight = (TABLE_22_2["structure.mass"] + TABLE_22_2["equipment.mass"]) * 9.80665
-        refs[fixed] = {"Structure drift (relative to the base mat)": drift,
-                       "Base shear coefficient V/W": shear / weight}
+        _, o = reference_outputs(elcentro_scaled[1], fixed)
+        refs[fixed] = {"Structure drift (relative to the base mat)": o["structure.drift"],
+                       "Base shear coefficient V/W": o["structure.base_shear"] / weight}
     for name, series in refs[False].items():
         hi, lo = rows[name][0], rows[name][1]
         assert value(hi) == pytest.approx(series.max(), rel=1e-4), name

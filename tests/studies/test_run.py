@@ -9,7 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from helpers import ELCENTRO, ELCENTRO_SCENARIO, GOOD_SCENARIO as GOOD, GROUPS, SCENARIOS
+from helpers import ELCENTRO, GOOD_SCENARIO as GOOD, GROUPS, SCENARIOS
+from helpers import elcentro_run, reference_outputs  # noqa: F401 (elcentro_run: a fixture)
 from helpers import isofmu_run as isofmu
 from helpers import write_scenario as write
 from reference import (HANDBOOK_PGA, TABLE_22_2, damped_transmissibility, foh_response, mck,
@@ -28,36 +29,12 @@ def test_every_shipped_scenario_meets_its_expectations(path, fmu_path, tmp_path,
     assert "FAIL" not in capsys.readouterr().out
 
 
-@pytest.fixture(scope="module")
-def elcentro_run(fmu_path, tmp_path_factory):
-    out = tmp_path_factory.mktemp("elcentro")
-    assert isofmu(ELCENTRO_SCENARIO, "--quiet", "--out", out, "--fmu", fmu_path) == 0
-    return out, json.loads((out / "summary.json").read_text())
-
-
-def reference(a, fixed_base):
-    """scipy-expm response to a (the record scaled to the Handbook's PGA), linear between
-    samples: the exact response to the interpolated record, isofmu run's default."""
-    M, K, C = mck(fixed_base=fixed_base)
-    x, v, acc = foh_response(M, K, C, a, 0.02)
-    k_s, c_s = TABLE_22_2["structure.stiffness"], TABLE_22_2["structure.damping"]
-    if fixed_base:
-        shear = k_s * x[:, 1] + c_s * v[:, 1]
-        base_disp, base_acc = np.zeros(len(x)), a  # the base moves with the ground
-    else:
-        shear = k_s * (x[:, 1] - x[:, 2]) + c_s * (v[:, 1] - v[:, 2])
-        base_disp, base_acc = x[:, 2], acc[:, 2]
-    t = np.arange(len(x)) * 0.02
-    return t, {"structure.acceleration": acc[:, 1], "equipment.acceleration": acc[:, 0],
-               "base.displacement": base_disp, "base.acceleration": base_acc,
-               "structure.base_shear": shear}
-
-
 @pytest.mark.parametrize("case,fixed_base", [("isolated", False), ("fixed base", True)])
 def test_elcentro_peaks_match_independent_reference(elcentro_run, elcentro_scaled, case,
                                                     fixed_base):
     out, summary = elcentro_run
-    t, ref = reference(elcentro_scaled[1], fixed_base)
+    t, ref = reference_outputs(elcentro_scaled[1], fixed_base)
+    del ref["structure.drift"]  # not among the default scenario's outputs
     peaks = summary["cases"][case]["peaks"]
     assert set(peaks) == set(ref)
     for name, series in ref.items():

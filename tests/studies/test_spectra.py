@@ -11,6 +11,7 @@ import pytest
 from scipy.linalg import expm
 
 from helpers import ELCENTRO_SCENARIO, coarse_sweep
+from helpers import elcentro_run as run  # noqa: F401 (the fixture, under this module's name)
 from helpers import isofmu_run as isofmu
 from helpers import write_scenario as write
 from isofmu import spectra
@@ -100,13 +101,6 @@ def test_broadened_demand_is_the_largest_ordinate_of_the_band():
 
 
 # -- isofmu run: spectra, demand, engineering quantities ------------------------------------
-
-@pytest.fixture(scope="module")
-def run(fmu_path, tmp_path_factory):
-    out = tmp_path_factory.mktemp("spectra")
-    assert isofmu(ELCENTRO_SCENARIO, "--quiet", "--out", out, "--fmu", fmu_path) == 0
-    return out, json.loads((out / "summary.json").read_text())
-
 
 def _csv(path):
     with open(path) as f:

@@ -5,7 +5,6 @@ numpy's eigenvalues, a suite over a sweep equal to the sweep of each record, ide
 from every executor (local 1 and 2 processes, a Dask LocalCluster), resuming after an
 interruption, bad suites in one line with exit 2, and the shipped records' provenance."""
 
-import csv
 import json
 import math
 import shutil
@@ -15,8 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import ELCENTRO, ROOT, SCENARIOS, isofmu_run
-from isofmu import cli, sweep as sweep_module, suite as suite_module
+from helpers import (ELCENTRO, ROOT, SCENARIOS, interrupt_after, isofmu_run, on_every_executor,
+                     read_table, summary_of)
+from helpers import isofmu_sweep as sweep
+from isofmu import suite as suite_module
 from reference import TABLE_22_2, mck
 
 SHIPPED = SCENARIOS / "suite_kanai_tajimi.toml"
@@ -24,19 +25,9 @@ KT = ROOT / "records" / "suite_kt"
 G = 9.80665
 
 
-def sweep(*args):
-    return cli.main(["sweep", *map(str, args)])
-
-
-def read_csv(path):
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
-    return rows[0], rows[1:]
-
-
 def peaks_of(path):
     """{(case, record): {output: peak}} of a suite.csv."""
-    header, rows = read_csv(path)
+    header, rows = read_table(path)
     cols = [(i, h[len("peak "):].rsplit(" [", 1)[0]) for i, h in enumerate(header)
             if h.startswith("peak ")]
     return {(r[0], r[1]): {o: float(r[i]) for i, o in cols} for r in rows}
@@ -54,7 +45,7 @@ def shipped(tmp_path_factory, fmu_path):
     out = tmp_path_factory.mktemp("suite") / "out"
     assert sweep(SHIPPED, "--workers", 2, "--quiet", "--check", "--out", out,
                  "--fmu", fmu_path) == 0
-    return out, json.loads((out / "summary.json").read_text())
+    return out, summary_of(out)
 
 
 def suite_text(records, extra="", cases='[[case]]\nname = "isolated"\n', scaling=""):
@@ -80,7 +71,7 @@ def test_statistics_equal_numpy_and_scipy_of_the_per_record_peaks(shipped):
     out, s = shipped
     peaks = peaks_of(out / "suite.csv")
     assert len(peaks) == 7 * 2
-    header, rows = read_csv(out / "suite_statistics.csv")
+    header, rows = read_table(out / "suite_statistics.csv")
     table = {(r[0], r[1]): dict(zip(header, r)) for r in rows}
     for case in ("isolated", "fixed base"):
         for o in s["outputs"]:
@@ -145,7 +136,7 @@ def test_every_record_equals_a_single_record_run(shipped, tmp_path, fmu_path):
         path.write_text(text)
         single = tmp_path / name
         assert isofmu_run(path, "--quiet", "--out", single, "--fmu", fmu_path) == 0
-        one = json.loads((single / "summary.json").read_text())
+        one = summary_of(single)
         for case in ("isolated", "fixed base"):
             for o in s["outputs"]:
                 want = one["cases"][case]["peaks"][o]["peak"]
@@ -185,7 +176,7 @@ def test_a_suite_of_mixed_formats_scaled_to_a_pga(tmp_path, fmu_path):
                                scaling='scale_to_pga = "0.3 g"'))
     out = tmp_path / "mixed"
     assert isofmu_run(path, "--quiet", "--out", out, "--fmu", fmu_path) == 0
-    s = json.loads((out / "summary.json").read_text())
+    s = summary_of(out)
     assert list(s["records"]) == ["elc.AT2", "kt_02.csv"]
     assert s["records"]["elc.AT2"]["record"]["station"].startswith("El Centro")
     assert all(r["pga_m_s2"] == pytest.approx(0.3 * G, rel=1e-12)
@@ -199,7 +190,7 @@ def test_a_suite_of_mixed_formats_scaled_to_a_pga(tmp_path, fmu_path):
                      ', "structure.acceleration", "base.displacement", "structure.base_shear"]'
                      '\n[[case]]\nname = "isolated"\n')
         assert isofmu_run(p, "--quiet", "--out", single, "--fmu", fmu_path) == 0
-        one = json.loads((single / "summary.json").read_text())["cases"]["isolated"]["peaks"]
+        one = summary_of(single)["cases"]["isolated"]["peaks"]
         for o, v in peaks[("isolated", name)].items():
             assert v == pytest.approx(one[o]["peak"], rel=1e-12)
 
@@ -213,7 +204,7 @@ def test_a_sweep_over_a_suite_equals_the_sweep_of_each_record(tmp_path, fmu_path
         '"structure.base_shear"]', '"structure.base_shear", "floor.spectral_demand"]') + grid)
     out = tmp_path / "over"
     assert sweep(path, "--workers", 2, "--quiet", "--out", out, "--fmu", fmu_path) == 0
-    header, rows = read_csv(out / "suite.csv")
+    header, rows = read_table(out / "suite.csv")
     assert header[:3] == ["case", "record", "equipment.frequency_ratio"] and len(rows) == 6
     suite_peaks = {(r[1], float(r[2])): [float(x) for x in r[5:]] for r in rows}
     for name in ("kt_01.csv", "kt_02.csv"):
@@ -224,12 +215,12 @@ def test_a_sweep_over_a_suite_equals_the_sweep_of_each_record(tmp_path, fmu_path
                      '"floor.spectral_demand"]\n[[case]]\nname = "isolated"\n' + grid)
         one = tmp_path / f"sweep_{name}"
         assert sweep(p, "--workers", 1, "--quiet", "--out", one, "--fmu", fmu_path) == 0
-        _, srows = read_csv(one / "sweep.csv")
+        _, srows = read_table(one / "sweep.csv")
         for r in srows:
             assert np.allclose(suite_peaks[(name, float(r[2]))], [float(x) for x in r[3:]],
                                rtol=1e-12, atol=0)
     # each point's statistics are those of its two records
-    _, stat_rows = read_csv(out / "suite_statistics.csv")
+    _, stat_rows = read_table(out / "suite_statistics.csv")
     for r in stat_rows:
         ratio, o = float(r[1]), r[2]
         j = ["equipment.acceleration", "structure.acceleration", "base.displacement",
@@ -243,24 +234,11 @@ def test_a_sweep_over_a_suite_equals_the_sweep_of_each_record(tmp_path, fmu_path
 # -- executors and resume -----------------------------------------------------------------------
 
 def test_local_processes_and_dask_give_identical_suite_csv(tmp_path, fmu_path):
-    from distributed import LocalCluster
     two_records(tmp_path)
     path = tmp_path / "s.toml"
     path.write_text(suite_text(["suite/*.csv"], cases='[[case]]\nname = "isolated"\n'
                                '[[case]]\nname = "fixed"\nfixed_base = true\n'))
-    outs = []
-    for workers in (1, 2):
-        out = tmp_path / f"local{workers}"
-        assert sweep(path, "--workers", workers, "--quiet", "--out", out, "--fmu",
-                     fmu_path) == 0
-        outs.append(out)
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster:
-        out = tmp_path / "dask"
-        assert sweep(path, "--scheduler", cluster.scheduler_address, "--quiet", "--out", out,
-                     "--fmu", fmu_path) == 0
-        outs.append(out)
-        assert json.loads((out / "summary.json").read_text())["executor"].startswith("dask")
+    outs = on_every_executor(path, tmp_path, fmu_path)
     texts = [(o / "suite.csv").read_bytes() for o in outs]
     assert texts[0] == texts[1] == texts[2]
     assert [(o / "suite_statistics.csv").read_bytes() for o in outs].count(
@@ -275,14 +253,7 @@ def test_resume_finishes_an_interrupted_suite(tmp_path, fmu_path, monkeypatch):
     full = tmp_path / "full"
     assert sweep(path, "--workers", 1, "--quiet", "--out", full, "--fmu", fmu_path) == 0
     out = tmp_path / "cut"
-    real, calls = sweep_module._worker_run, []
-
-    def dying(index, params, motion=0):
-        if len(calls) == 3:
-            raise KeyboardInterrupt
-        calls.append((index, motion))
-        return real(index, params, motion)
-    monkeypatch.setattr(sweep_module, "_worker_run", dying)
+    calls = interrupt_after(monkeypatch, 3)
     assert sweep(path, "--workers", 1, "--quiet", "--out", out, "--fmu", fmu_path) == 130
     monkeypatch.undo()
     assert [m for _, m in calls] == [0, 1, 0]  # the runs alternate between the two records
@@ -290,7 +261,7 @@ def test_resume_finishes_an_interrupted_suite(tmp_path, fmu_path, monkeypatch):
     assert len(partial) == 2 + 3 and not (out / "suite.csv").exists()
     assert sweep(path, "--workers", 2, "--quiet", "--resume", "--out", out, "--fmu",
                  fmu_path) == 0
-    s = json.loads((out / "summary.json").read_text())
+    s = summary_of(out)
     assert (s["computed_now"], s["resumed"]) == (1, 3)
     assert (out / "suite.csv").read_bytes() == (full / "suite.csv").read_bytes()
     assert not (out / suite_module.PARTIAL).exists()
@@ -302,14 +273,7 @@ def test_resume_after_a_record_changed_is_refused(tmp_path, fmu_path, monkeypatc
     path = tmp_path / "s.toml"
     path.write_text(suite_text(["suite/*.csv"]))
     out = tmp_path / "o"
-    real, calls = sweep_module._worker_run, []
-
-    def dying(index, params, motion=0):
-        if calls:
-            raise KeyboardInterrupt
-        calls.append(index)
-        return real(index, params, motion)
-    monkeypatch.setattr(sweep_module, "_worker_run", dying)
+    interrupt_after(monkeypatch, 1)
     assert sweep(path, "--workers", 1, "--quiet", "--out", out, "--fmu", fmu_path) == 130
     monkeypatch.undo()
     lines = (folder / "kt_02.csv").read_text().splitlines()
@@ -449,7 +413,7 @@ def test_scale_to_sa_of_a_single_record(tmp_path, fmu_path):
                  'stop_time = 2.0\n')
     out = tmp_path / "o"
     assert isofmu_run(p, "--quiet", "--out", out, "--fmu", fmu_path) == 0
-    g = json.loads((out / "summary.json").read_text())["ground_motion"]
+    g = summary_of(out)["ground_motion"]
     assert g["scale_to_sa"]["damping"] == 0.05 and g["scale_to_sa"]["period_s"] == 1.0
     raw = np.loadtxt(ELCENTRO, delimiter=",", skiprows=1)[:, 1]
     _, _, psa = sdof.pseudo_response_spectra(raw * g["scale_factor"], 0.02, np.array([1.0]),

@@ -1,25 +1,22 @@
 """`isofmu sweep`: the Fig. 22.14 study against an independent reference, identical results
 from every executor, resuming an interrupted sweep, and bad input."""
 
-import json
 import math
 import os
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from helpers import SCENARIOS
+from helpers import SCENARIOS, interrupt_after, on_every_executor, read_table, summary_of
 from helpers import coarse_sweep as coarse
-from isofmu import cli, sweep as sweep_module
+from helpers import isofmu_sweep as sweep
+from helpers import write_scenario as write
+from isofmu import sweep as sweep_module
 from reference import TABLE_22_2, foh_response, mck
-
-def sweep(*args):
-    return cli.main(["sweep", *map(str, args)])
 
 
 def reference_peaks(a, ratio):
@@ -33,17 +30,12 @@ def reference_peaks(a, ratio):
     return np.max(np.abs(acc), axis=0)
 
 
-def read_sweep(path):
-    lines = Path(path).read_text().splitlines()
-    return lines[0].split(","), [row.split(",") for row in lines[1:]]
-
-
 def test_coarse_fig22_14_matches_independent_reference(tmp_path, fmu_path, elcentro_scaled,
                                                          capsys):
     out = tmp_path / "out"
     assert sweep(coarse(tmp_path), "--workers", 2, "--quiet", "--check", "--out", out,
                  "--fmu", fmu_path) == 0
-    header, rows = read_sweep(out / "sweep.csv")
+    header, rows = read_table(out / "sweep.csv")
     assert header == ["point", "case", "equipment.frequency_ratio",
                       "peak equipment.acceleration [m/s2]", "peak structure.acceleration [m/s2]",
                       "peak base.acceleration [m/s2]"]
@@ -52,7 +44,7 @@ def test_coarse_fig22_14_matches_independent_reference(tmp_path, fmu_path, elcen
         ref = reference_peaks(elcentro_scaled[1], float(r[2]))
         got = np.array([float(x) for x in r[3:]])
         assert np.allclose(got, ref, rtol=1e-9, atol=0), (r[2], got, ref)
-    s = json.loads((out / "summary.json").read_text())
+    s = summary_of(out)
     f = s["findings"]["isolated"]
     p = TABLE_22_2  # eq. 22.26 and eq. 22.13 / w_s, from the Handbook's table
     m_tot = p["equipment.mass"] + p["structure.mass"] + p["base.mass"]
@@ -72,7 +64,7 @@ def test_full_fig22_14_scenario_reproduces_the_handbook(tmp_path, fmu_path):
     out = tmp_path / "fig"
     assert sweep(SCENARIOS / "fig22_14_frequency_ratio.toml", "--quiet", "--check",
                  "--out", out, "--fmu", fmu_path) == 0
-    s = json.loads((out / "summary.json").read_text())
+    s = summary_of(out)
     f = s["findings"]["isolated"]
     assert 0.22 <= f["equipment.acceleration"]["argmax"] <= 0.245
     assert 0.15 <= f["equipment_below_structure_up_to"] <= 0.17
@@ -80,22 +72,7 @@ def test_full_fig22_14_scenario_reproduces_the_handbook(tmp_path, fmu_path):
 
 
 def test_local_processes_and_dask_give_identical_results(tmp_path, fmu_path):
-    from distributed import LocalCluster
-    path = coarse(tmp_path, count=6)
-    outs = []
-    for workers in (1, 2):
-        out = tmp_path / f"local{workers}"
-        assert sweep(path, "--workers", workers, "--quiet", "--out", out, "--fmu",
-                     fmu_path) == 0
-        outs.append(out)
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster:
-        out = tmp_path / "dask"
-        assert sweep(path, "--scheduler", cluster.scheduler_address, "--quiet", "--out", out,
-                     "--fmu", fmu_path) == 0
-        outs.append(out)
-        s = json.loads((out / "summary.json").read_text())
-        assert s["executor"].startswith("dask tcp://")
+    outs = on_every_executor(coarse(tmp_path, count=6), tmp_path, fmu_path)
     texts = [(o / "sweep.csv").read_text() for o in outs]
     assert texts[0] == texts[1] == texts[2]
 
@@ -106,14 +83,7 @@ def test_resume_finishes_an_interrupted_sweep(tmp_path, fmu_path, monkeypatch):
     assert sweep(path, "--workers", 1, "--quiet", "--out", full, "--fmu", fmu_path) == 0
 
     out = tmp_path / "interrupted"
-    real, calls = sweep_module._worker_run, []
-
-    def dying(index, params, motion=0):
-        if len(calls) == 5:
-            raise KeyboardInterrupt
-        calls.append(index)
-        return real(index, params, motion)
-    monkeypatch.setattr(sweep_module, "_worker_run", dying)
+    interrupt_after(monkeypatch, 5)
     assert sweep(path, "--workers", 1, "--quiet", "--out", out, "--fmu", fmu_path) == 130
     monkeypatch.undo()
     partial = (out / sweep_module.PARTIAL).read_text().splitlines()
@@ -122,7 +92,7 @@ def test_resume_finishes_an_interrupted_sweep(tmp_path, fmu_path, monkeypatch):
         f.write("6,isolated,0.3")  # a torn last line, as a kill mid-write leaves
     assert sweep(path, "--workers", 2, "--quiet", "--resume", "--out", out, "--fmu",
                  fmu_path) == 0
-    s = json.loads((out / "summary.json").read_text())
+    s = summary_of(out)
     assert (s["computed_now"], s["resumed"]) == (3, 5)
     assert (out / "sweep.csv").read_text() == (full / "sweep.csv").read_text()
 
@@ -146,9 +116,9 @@ def test_resume_after_the_process_is_killed(tmp_path, fmu_path):
     assert 4 <= done < 40
     run = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
-    s = json.loads((out / "summary.json").read_text())
+    s = summary_of(out)
     assert s["resumed"] >= 4 and s["computed_now"] + s["resumed"] == 40
-    header, rows = read_sweep(out / "sweep.csv")
+    header, rows = read_table(out / "sweep.csv")
     assert [int(r[0]) for r in rows] == list(range(40))
 
 
@@ -171,8 +141,7 @@ def test_resume_refuses_results_of_another_sweep(tmp_path, fmu_path, capsys):
 ])
 def test_bad_sweeps_give_one_line_and_exit_2(tmp_path, fmu_path, capsys, table, message):
     text = coarse(tmp_path).read_text().split("[sweep]")[0] + table
-    p = tmp_path / "bad.toml"
-    p.write_text(text)
+    p = write(tmp_path, text, "bad.toml")
     assert sweep(p, "--quiet", "--out", tmp_path / "o", "--fmu", fmu_path) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err and str(p) in err, err
@@ -182,11 +151,10 @@ def test_grid_of_two_parameters(tmp_path, fmu_path):
     text = coarse(tmp_path).read_text().split("[sweep]")[0] + (
         '[sweep]\nequipment.frequency_ratio = [0.2, 2.0]\n"bearing.damping_ratio" = '
         '[0.05, 0.15, 0.25]\n')
-    p = tmp_path / "grid.toml"
-    p.write_text(text)
+    p = write(tmp_path, text, "grid.toml")
     out = tmp_path / "g"
     assert sweep(p, "--workers", 2, "--quiet", "--out", out, "--fmu", fmu_path) == 0
-    header, rows = read_sweep(out / "sweep.csv")
+    header, rows = read_table(out / "sweep.csv")
     assert len(rows) == 6 and header[2:4] == ["equipment.frequency_ratio",
                                                "bearing.damping_ratio"]
     # more bearing damping, less base acceleration at the same equipment ratio (isolation)

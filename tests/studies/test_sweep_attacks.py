@@ -14,13 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import COARSE_SWEEP, ELCENTRO, ROOT
+from helpers import COARSE_SWEEP, ELCENTRO, ROOT, interrupt_after
 from helpers import coarse_sweep as coarse
-from isofmu import cli, sweep as sweep_module
-
-
-def sweep(*args):
-    return cli.main(["sweep", *map(str, args)])
+from helpers import isofmu_sweep as sweep
+from isofmu import sweep as sweep_module
 
 
 def rows_of(out):
@@ -39,17 +36,6 @@ def unscaled(tmp_path, record, count=6, name="u.toml"):
     p = tmp_path / name
     p.write_text(text)
     return p
-
-
-def interrupt_after(monkeypatch, k):
-    real, calls = sweep_module._worker_run, []
-
-    def dying(index, params, motion=0):
-        if len(calls) == k:
-            raise KeyboardInterrupt
-        calls.append(index)
-        return real(index, params, motion)
-    monkeypatch.setattr(sweep_module, "_worker_run", dying)
 
 
 def test_resume_after_the_record_changed_is_refused(tmp_path, fmu_path, monkeypatch, capsys):
