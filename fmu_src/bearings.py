@@ -54,6 +54,9 @@ _DEGREE = 30
 _EVENT_TOL = 1e-12
 #: events in one substep beyond this count mean chatter: the step is discarded
 _MAX_EVENTS = 200
+#: event-detection substeps in one communication step at most (a step size this long for the
+#: stiffest mode is refused rather than run for minutes)
+MAX_SUBSTEPS = 1_000_000
 
 _I_XP = OUTPUT_NAMES.index("bearing.plastic_displacement")
 _I_MODE = OUTPUT_NAMES.index("bearing.slip_state")
@@ -306,6 +309,8 @@ def exact_stepper(p, h):
     # event-detection substeps of at most 1/rho inside each of the user's substeps (the peaks
     # are tracked at the user's substeps, as for the linear law)
     per = max(1, math.ceil(mat.rho * h / p["substeps"]))
+    if per * p["substeps"] > MAX_SUBSTEPS:
+        raise ValueError(f"it needs more than {MAX_SUBSTEPS} event-detection substeps")
     n = p["substeps"] * per
     hs = h / n
     maps = {}

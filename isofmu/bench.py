@@ -178,7 +178,7 @@ def native_kernel_cost(a, dt, repeat):
         exe = tmp / "bench"
         subprocess.run(["gcc", "-O2", "-std=c99", f"-I{tmp}", "-o", str(exe),
                         str(paths.CHECKOUT / "bench" / "native_kernel_bench.c"),
-                        str(tmp / "model.c"), "-lm"], check=True)
+                        str(tmp / "model.c"), str(tmp / "bearings.c"), "-lm"], check=True)
         (tmp / "a.txt").write_text("\n".join(repr(float(x)) for x in a))
         out = subprocess.run([str(exe), str(tmp / "a.txt"), repr(dt), str(repeat * 20)],
                              capture_output=True, text=True, check=True).stdout.split()

@@ -32,8 +32,8 @@ NATIVE_CO_SIMULATION = {
     "canNotUseMemoryManagementFunctions": "false", "canGetAndSetFMUstate": "true",
     "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"}
 #: the C sources of the native FMU (fmu_src/native/), shipped in its sources/ as well
-NATIVE_SOURCES = ("model.c", "fmi2Functions.c")
-NATIVE_HEADERS = ("model.h",)
+NATIVE_SOURCES = ("model.c", "bearings.c", "fmi2Functions.c")
+NATIVE_HEADERS = ("model.h", "bearings.h")
 
 
 @dataclass(frozen=True)

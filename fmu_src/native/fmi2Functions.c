@@ -326,14 +326,6 @@ static fmi2Status set_int(Instance *inst, const char *function, VarType type,
     for (j = 0; j < n; j++)
         if (check_vr(inst, function, vr[j], type) != fmi2OK ||
             settable(inst, function, vr[j]) != fmi2OK) return fmi2Error;
-    for (j = 0; j < n; j++)  /* refused at once: nothing this FMU could run */
-        if (vr[j] == VR_BEARING_MODEL && value[j] != MODEL_LINEAR) {
-            char msg[200];
-            snprintf(msg, sizeof msg, "parameter bearing.model = %d is not available in the "
-                     "native FMU: it has the linear bearing (1) only; the nonlinear laws (2-4) "
-                     "run in IsolatedStructureEquipment.fmu", value[j]);
-            return error(inst, "%s: %s", function, msg);
-        }
     for (j = 0; j < n; j++) inst->i[vr[j]] = type == T_BOOLEAN ? value[j] != 0 : value[j];
     inst->calculated_stale = 1;
     return fmi2OK;
@@ -405,7 +397,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     Instance *inst = (Instance *)c;
     double *r, u, slope, before[MODEL_N_OUTPUTS], d;
     char why[300], at[40], text[40], text2[40];
-    int j;
+    int j, bad;
     (void)no_prior;
     if (!inst) return fmi2Error;
     if (allowed(inst, "fmi2DoStep", S_STEP_COMPLETE) != fmi2OK) return fmi2Error;
@@ -428,11 +420,13 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
         }
     }
     memcpy(before, r + VR_FIRST_OUTPUT, sizeof before);
-    model_step(&inst->model, r + VR_FIRST_OUTPUT, u, slope);
-    /* every output but the peaks (which follow them), summed in the Python kernel's order: a
-     * non-finite acceleration or force discards the step as a non-finite state does */
+    /* a nonlinear bearing's step checks its outputs itself (and fails on chatter); for the
+     * linear law every output but the peaks (which follow them), summed in the Python
+     * kernel's order: a non-finite acceleration or force discards the step as a non-finite
+     * state does */
+    bad = model_step(&inst->model, r + VR_FIRST_OUTPUT, u, slope);
     for (d = 0.0, j = VR_FIRST_OUTPUT; j < VR_FIRST_OUTPUT + MODEL_FIRST_PEAK; j++) d += r[j];
-    if (!isfinite(d)) {  /* keep the state of before the step */
+    if (bad || !isfinite(d)) {  /* keep the state of before the step */
         memcpy(r + VR_FIRST_OUTPUT, before, sizeof before);
         model_repr_double(u, text, sizeof text);
         model_repr_double(slope, text2, sizeof text2);

@@ -40,16 +40,16 @@ void model_repr_double(double x, char *out, size_t size) {
     }
 }
 
-static int fail(char *msg, size_t size, int vr, const char *value, const char *requirement) {
+int model_invalid(char *msg, size_t size, int vr, const char *value, const char *requirement) {
     snprintf(msg, size, "parameter %s = %s is invalid: it must be %s", VARS[vr].name, value,
              requirement);
     return 1;
 }
 
-static int fail_real(char *msg, size_t size, int vr, double x, const char *requirement) {
+int model_invalid_real(char *msg, size_t size, int vr, double x, const char *requirement) {
     char text[40];
     model_repr_double(x, text, sizeof text);
-    return fail(msg, size, vr, text, requirement);
+    return model_invalid(msg, size, vr, text, requirement);
 }
 
 /* -- parameters (the Python kernel's validate) ---------------------------------------------- */
@@ -77,42 +77,37 @@ int model_validate(const double *r, const int *i, char *msg, size_t size) {
     if (i[VR_SUBSTEPS] > MODEL_MAX_SUBSTEPS) {
         snprintf(text, sizeof text, "%d", i[VR_SUBSTEPS]);
         snprintf(half, sizeof half, "an integer from 1 to %d", MODEL_MAX_SUBSTEPS);
-        return fail(msg, size, VR_SUBSTEPS, text, half);
+        return model_invalid(msg, size, VR_SUBSTEPS, text, half);
     }
     for (k = 0; k < sizeof PHYSICAL / sizeof PHYSICAL[0]; k++) {
         int vr = PHYSICAL[k];
         double x = r[vr];
-        if (!isfinite(x)) return fail_real(msg, size, vr, x, "a finite number");
+        if (!isfinite(x)) return model_invalid_real(msg, size, vr, x, "a finite number");
         if (is_mass(vr) ? !(x > 0.0) : x < 0.0)
-            return fail_real(msg, size, vr, x, is_mass(vr) ? "positive" : "non-negative");
-    }
-    if (i[VR_BEARING_MODEL] != MODEL_LINEAR) {  /* (fmi2SetInteger refuses it first) */
-        snprintf(text, sizeof text, "%d", i[VR_BEARING_MODEL]);
-        return fail(msg, size, VR_BEARING_MODEL, text, "1 (linear) in the native FMU; the "
-                    "nonlinear laws run in IsolatedStructureEquipment.fmu");
+            return model_invalid_real(msg, size, vr, x, is_mass(vr) ? "positive" : "non-negative");
     }
     if (i[VR_INTEGRATOR] != MODEL_EXACT && i[VR_INTEGRATOR] != MODEL_NEWMARK) {
         snprintf(text, sizeof text, "%d", i[VR_INTEGRATOR]);
-        return fail(msg, size, VR_INTEGRATOR, text, "1 (exact) or 2 (Newmark-beta)");
+        return model_invalid(msg, size, VR_INTEGRATOR, text, "1 (exact) or 2 (Newmark-beta)");
     }
     if (i[VR_SUBSTEPS] < 1) {
         snprintf(text, sizeof text, "%d", i[VR_SUBSTEPS]);
-        return fail(msg, size, VR_SUBSTEPS, text, "an integer >= 1");
+        return model_invalid(msg, size, VR_SUBSTEPS, text, "an integer >= 1");
     }
-    if (!isfinite(g)) return fail_real(msg, size, VR_NEWMARK_GAMMA, g, "a finite number");
-    if (!isfinite(b)) return fail_real(msg, size, VR_NEWMARK_BETA, b, "a finite number");
+    if (!isfinite(g)) return model_invalid_real(msg, size, VR_NEWMARK_GAMMA, g, "a finite number");
+    if (!isfinite(b)) return model_invalid_real(msg, size, VR_NEWMARK_BETA, b, "a finite number");
     if (i[VR_INTEGRATOR] == MODEL_NEWMARK) {
         if (g < 0.5)
-            return fail_real(msg, size, VR_NEWMARK_GAMMA, g,
+            return model_invalid_real(msg, size, VR_NEWMARK_GAMMA, g,
                              ">= 1/2 (unconditional stability: 2 beta >= gamma >= 1/2)");
         if (2.0 * b < g) {
             model_repr_double(g / 2, half, sizeof half);
             snprintf(text, sizeof text, ">= gamma/2 = %s (unconditional stability: 2 beta >= "
                      "gamma >= 1/2)", half);
-            return fail_real(msg, size, VR_NEWMARK_BETA, b, text);
+            return model_invalid_real(msg, size, VR_NEWMARK_BETA, b, text);
         }
     }
-    return 0;
+    return bearing_validate(r, i, msg, size);
 }
 
 /* -- matrices (eq. 22.11; fixed base eq. 22.14) --------------------------------------------- */
@@ -199,7 +194,7 @@ void model_calculated(const double *r, const int *i, double *out) {
 
 /* -- the matrix exponential: balancing, scaling and squaring, Taylor core ------------------ */
 
-#define NMAX 8
+#define NMAX 9  /* the bearings' augmented state (bearings.c) */
 
 /* The (double) products are summed in extended precision and rounded once, as the Python
  * kernel's math.fsum (correctly rounded) does: the maps of the two kernels then agree to the last bit
@@ -222,7 +217,7 @@ static void matmul(int n, const double *a, const double *b, double *out) {
 /* D^-1 A D with powers of two (exact in binary) that even out row and column norms
  * (Parlett-Reinsch): the state matrix has stiffness rows of size w^2 next to identity rows;
  * balancing brings its norm near the spectral radius, so squaring amplifies less round-off. */
-static void balance(int n, double *a, double *d) {
+void model_balance(int n, double *a, double *d) {
     int it, p, q;
     for (p = 0; p < n; p++) d[p] = 1.0;
     for (it = 0; it < 100; it++) {
@@ -249,7 +244,7 @@ void model_expm(int n, const double *a_in, double *out) {
     double a[NMAX * NMAX], d[NMAX], term[NMAX * NMAX], norm = 0.0, scale;
     int p, q, s = 0, k;
     memcpy(a, a_in, (size_t)n * n * sizeof(double));
-    balance(n, a, d);
+    model_balance(n, a, d);
     for (p = 0; p < n; p++) {
         double row = 0.0;
         for (q = 0; q < n; q++) row += fabs(a[p * n + q]);
@@ -417,6 +412,8 @@ void model_init(Model *md, const double *r, const int *i) {
     md->rows[6][0] = 1.0;  /* equipment deformation x_e - x_s */
     md->rows[6][1] = -1.0;
     md->direct_b = n == 3 ? 0.0 : 1.0;  /* a fixed base moves with the ground */
+    md->nonlinear = bearing_is_nonlinear(r, i);
+    if (md->nonlinear) bearing_init(&md->bearing, r, i, (const double (*)[6])md->rows);
     md->h = NAN;
 }
 
@@ -424,6 +421,7 @@ const char *model_select(Model *md, double h, char *why, size_t size) {
     int j;
     char text[40];
     StepMap map;
+    BearingMap bmap;
     double probe[MODEL_N_OUTPUTS];
     if (!(h > 0.0 && isfinite(h))) {
         model_repr_double(h, text, sizeof text);
@@ -435,25 +433,34 @@ const char *model_select(Model *md, double h, char *why, size_t size) {
     if (j < md->n_cache) {  /* a hit moves to the front */
         double hc = md->cache[j].h;
         map = md->cache[j].map;
+        bmap = md->cache[j].bmap;
         memmove(&md->cache[1], &md->cache[0], (size_t)j * sizeof md->cache[0]);
         md->cache[0].h = hc;
         md->cache[0].map = map;
+        md->cache[0].bmap = bmap;
     } else {
         double hs = h / md->substeps;
-        int bad = md->integrator == MODEL_EXACT ? model_exact_map(md, hs, &map)
-                                                : model_newmark_map(md, hs, &map);
-        if (!bad) {
+        int bad = 0;
+        memset(&map, 0, sizeof map);
+        memset(&bmap, 0, sizeof bmap);
+        if (md->nonlinear) bad = bearing_maps(&md->bearing, h, &bmap);
+        else bad = md->integrator == MODEL_EXACT ? model_exact_map(md, hs, &map)
+                                                 : model_newmark_map(md, hs, &map);
+        if (!bad) {  /* every coefficient of the map reaches the probe */
             Model trial = *md;
             trial.current = map;
+            trial.bcurrent = bmap;
             trial.h = h;
             for (j = 0; j < MODEL_N_OUTPUTS; j++) probe[j] = 1.0;
-            model_step(&trial, probe, 1.0, 1.0);
+            bad = model_step(&trial, probe, 1.0, 1.0);
             for (j = 0; j < MODEL_N_OUTPUTS; j++) if (!isfinite(probe[j])) bad = 1;
         }
         if (bad) {
             model_repr_double(h, text, sizeof text);
-            snprintf(why, size, "communication step size %s is unusable: its discrete map is "
-                     "not finite; the step is discarded", text);
+            snprintf(why, size, "communication step size %s is unusable: %s; the step is "
+                     "discarded", text, bad == 2 ? "its discrete map cannot be computed "
+                     "(ValueError: it needs more than " BEARING_MAX_SUBSTEPS_TEXT
+                      " event-detection substeps)" : "its discrete map is not finite");
             return why;
         }
         memmove(&md->cache[1], &md->cache[0],
@@ -461,9 +468,11 @@ const char *model_select(Model *md, double h, char *why, size_t size) {
                 * sizeof md->cache[0]);
         md->cache[0].h = h;
         md->cache[0].map = map;
+        md->cache[0].bmap = bmap;
         if (md->n_cache < MODEL_CACHE) md->n_cache++;
     }
     md->current = md->cache[0].map;
+    md->bcurrent = md->cache[0].bmap;
     md->h = md->cache[0].h;
     md->h_tol = MODEL_RTOL_STEP * md->h;
     return NULL;
@@ -472,12 +481,13 @@ const char *model_select(Model *md, double h, char *why, size_t size) {
 /* the running peaks' outputs, as offsets into out[] (state entries or rows) */
 static const int PEAK_SOURCES[MODEL_N_PEAKS] = PEAK_SOURCE_VRS;
 
-void model_step(const Model *md, double *out, double ag, double r) {
+int model_step(const Model *md, double *out, double ag, double r) {
     const StepMap *mp = &md->current;
     /* y: the state, then the rows, as out[] holds them */
     double y[MODEL_FIRST_PEAK], zn[MODEL_N_STATE], a = ag, peak[MODEL_N_PEAKS];
     double *z = y, *row = y + MODEL_N_STATE;
     int j, p, q;
+    if (md->nonlinear) return bearing_step(&md->bearing, &md->bcurrent, md->h, out, ag, r);
     memcpy(z, out, MODEL_N_STATE * sizeof *z);
     memcpy(peak, out + MODEL_FIRST_PEAK, sizeof peak);
     for (j = 1; j <= md->substeps; j++) {
@@ -503,4 +513,5 @@ void model_step(const Model *md, double *out, double ag, double r) {
     }
     memcpy(out, y, sizeof y);
     memcpy(out + MODEL_FIRST_PEAK, peak, sizeof peak);
+    return 0;
 }

@@ -44,7 +44,8 @@ def sources(native_fmu_path, tmp_path_factory):
 def driver(sources, out, flags=()):
     subprocess.run(["gcc", "-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror", *flags,
                     f"-I{sources}", f"-I{INCLUDE}", "-o", str(out), str(DRIVER),
-                    str(sources / "model.c"), str(sources / "fmi2Functions.c"), "-lm"],
+                    str(sources / "model.c"), str(sources / "bearings.c"),
+                    str(sources / "fmi2Functions.c"), "-lm"],
                    check=True)
     return out
 

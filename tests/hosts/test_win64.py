@@ -50,6 +50,12 @@ CASES = {
     "isolated": {},
     "fixed_base": {"fixed_base": True},
     "newmark": {"integrator": 2, "substeps": 3},
+    # the nonlinear bearing laws (bearings.c): events, Taylor segments, Newton iterations
+    "lead_rubber": {"bearing.model": 2, "bearing.stiffness": 2.546e7,
+                    "bearing.post_yield_ratio": 0.1, "bearing.yield_force": 2.196e5},
+    "friction_pendulum": {"bearing.model": 4, "bearing.friction_coefficient": 0.05,
+                          "bearing.radius": 1.5523},
+    "sliding_newmark": {"bearing.model": 3, "integrator": 2, "bearing.stick_stiffness": 5e8},
 }
 #: the DLLs every Windows has: the FMU's DLL may import these only
 SYSTEM_DLLS = {"kernel32.dll", "msvcrt.dll"}

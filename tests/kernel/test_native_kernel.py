@@ -34,7 +34,8 @@ def native(tmp_path_factory):
     lib = tmp / "model.so"
     subprocess.run(["gcc", "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic",
                     "-fPIC", "-shared", f"-I{tmp}", f"-I{FMU_SRC / 'native'}", "-o", str(lib),
-                    str(FMU_SRC / "native" / "model.c"), "-lm"], check=True)
+                    str(FMU_SRC / "native" / "model.c"),
+                    str(FMU_SRC / "native" / "bearings.c"), "-lm"], check=True)
     so = ctypes.CDLL(str(lib))
     dp, ip = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
     so.model_validate.argtypes = [dp, ip, ctypes.c_char_p, ctypes.c_size_t]
@@ -182,3 +183,96 @@ def test_unusable_step_sizes_are_refused(native):
         refused = native.model_select(model(native, p), h, why, 300) is not None
         assert refused == (kernel.Kernel(p).select(h) is not None), (integrator, h)
         assert not refused or "is unusable" in why.value.decode()
+
+
+# -- the nonlinear bearing laws (fmu_src/native/bearings.c against fmu_src/bearings.py) ------
+
+def random_bearing(rng, law, integrator, substeps):
+    """Around Table 22.2 (masses and stiffnesses within a factor 3), with the law's parameters
+    drawn where it yields or slides under El Centro: F_y 2-20 % of W, alpha 0-0.3, mu 0-0.12,
+    R 0.5-4 m, a rigid or finite stick (finite for Newmark)."""
+    p = dict(interface.DEFAULTS, integrator=integrator, substeps=substeps)
+    for k, m, _ in GROUPS.values():
+        p[k] *= 3 ** rng.uniform(-1, 1)
+        p[m] *= 3 ** rng.uniform(-1, 1)
+    w = (p["equipment.mass"] + p["structure.mass"] + p["base.mass"]) * 9.80665
+    p.update({"bearing.model": law, "bearing.damping": p["bearing.damping"] * rng.uniform(0, 1),
+              "bearing.yield_force": w * rng.uniform(0.02, 0.2),
+              "bearing.post_yield_ratio": rng.uniform(0.0, 0.3),
+              "bearing.friction_coefficient": rng.uniform(0.0, 0.12),
+              "bearing.radius": rng.uniform(0.5, 4.0)})
+    if law == 2:
+        p["bearing.stiffness"] *= 10.0  # the initial stiffness of a lead-rubber bearing
+    elif integrator == 2 or rng.uniform() < 0.5:
+        p["bearing.stick_stiffness"] = w / 1e-3 * 10 ** rng.uniform(0, 1)  # D_y 0.1-1 mm
+    return p
+
+
+@pytest.mark.parametrize("integrator,substeps", [(1, 1), (2, 1), (1, 3), (2, 2)])
+@pytest.mark.parametrize("law", [2, 3, 4])
+def test_bearing_steps_equal_the_python_kernel_over_el_centro(native, elcentro_scaled, law,
+                                                             integrator, substeps):
+    """Every output of every law, zero- and first-order hold, the step size changing mid-run
+    and the FMU state (the outputs) carried: equal to 1e-12 of its peak (the C twin runs the
+    same operations in the same order: it is bit-identical on this machine)."""
+    _, a = elcentro_scaled
+    rng = np.random.default_rng(100 * law + 10 * integrator + substeps)
+    for trial in range(3):
+        p = random_bearing(rng, law, integrator, substeps)
+        md = model(native, p)
+        k = kernel.Kernel(p)
+        out = (ctypes.c_double * N_OUT)()
+        ref = [0.0] * N_OUT
+        got_rows, ref_rows = [], []
+        for n in range(500):
+            h = 0.02 if n < 250 else 0.01
+            slope = 0.0 if trial == 0 else (a[n + 1] - a[n]) / 0.02
+            assert native.model_select(md, h, ctypes.create_string_buffer(300), 300) is None
+            assert k.select(h) is None
+            assert native.model_step(md, out, a[n], slope) == 0
+            assert k.step(ref, 0, a[n], slope)
+            got_rows.append(out[:])
+            ref_rows.append(list(ref))
+        got, want = np.array(got_rows), np.array(ref_rows)
+        assert np.any(want[:, interface.OUTPUT_NAMES.index("bearing.slip_state")] != 0.0) \
+            or p["bearing.friction_coefficient"] < 0.03 or law == 2
+        peak = np.max(np.abs(want), axis=0)
+        err = np.max(np.abs(got - want), axis=0)
+        bad = [(interface.OUTPUT_NAMES[j], err[j] / peak[j]) for j in range(N_OUT)
+               if not err[j] <= 1e-12 * (peak[j] if peak[j] > 0 else 1.0)]
+        assert not bad, (bad, p)
+
+
+@pytest.mark.parametrize("params", [
+    {"bearing.model": 5}, {"bearing.model": 0}, {"bearing.model": 2, "bearing.yield_force": 0.0},
+    {"bearing.model": 2, "bearing.yield_force": math.nan},
+    {"bearing.model": 2, "bearing.post_yield_ratio": 1.5},
+    {"bearing.model": 2, "bearing.post_yield_ratio": -math.inf},
+    {"bearing.model": 3, "bearing.friction_coefficient": -0.1},
+    {"bearing.model": 4, "bearing.friction_coefficient": math.inf},
+    {"bearing.model": 4, "bearing.radius": 0.0}, {"bearing.model": 4, "bearing.radius": -2.5},
+    {"bearing.model": 3, "bearing.stick_stiffness": -1.0},
+    {"bearing.model": 3, "integrator": 2}, {"bearing.model": 4, "integrator": 2},
+    {"bearing.model": 2, "bearing.stiffness": 0.0},
+])
+def test_bearing_validation_messages_equal_the_python_kernel(native, params):
+    p = dict(interface.DEFAULTS, **params)
+    r, i = arrays(p)
+    msg = ctypes.create_string_buffer(300)
+    assert native.model_validate(r, i, msg, 300) == 1
+    with pytest.raises(kernel.ParameterError) as err:
+        kernel.validate(p)
+    assert msg.value.decode() == str(err.value)
+
+
+def test_bearing_step_sizes_refused_as_the_python_kernel(native):
+    """A step needing more than bearings.MAX_SUBSTEPS event-detection substeps is refused with
+    the Python kernel's message; a usable one is not."""
+    why = ctypes.create_string_buffer(300)
+    for law, h in ((2, 0.02), (3, 0.5), (2, 1e3), (4, 1e5), (3, math.inf)):
+        p = dict(interface.DEFAULTS, **{"bearing.model": law})
+        got = native.model_select(model(native, p), h, why, 300)
+        want = kernel.Kernel(p).select(h)
+        assert (got is None) == (want is None), (law, h, want)
+        if want is not None:
+            assert why.value.decode() == want, (law, h)

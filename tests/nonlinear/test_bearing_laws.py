@@ -1,6 +1,7 @@
 """The bearing laws in the kernel (fmu_src/bearings.py) against closed forms and limits, their
-energy balance, their properties under hypothesis, and the FMU's handling of them (state,
-validation, the native FMU's refusal).
+energy balance, their properties under hypothesis, and the FMUs' handling of them (state,
+validation; the FMU tests run on both FMUs, and the native FMU's runs equal the pythonfmu
+FMU's through fmpy).
 
 Closed forms and limits: a rigid block on Coulomb friction under harmonic base motion (Den
 Hartog's steady two-stop slip: slip starts where |a_g| = mu g, stops where the relative
@@ -19,11 +20,14 @@ from scipy.integrate import simpson
 from scipy.optimize import brentq
 
 from bearing_reference import G
-from helpers import FAST, logged, step_run
+from helpers import FAST, logged, simulate, step_run
 from isofmu.fmu import kernel
 from isofmu.fmu.structure_interface import OUTPUT_NAMES
 from isofmu.runner import FmuError, FmuRunner
 from reference import TABLE_22_2, foh_response, mck
+
+# the FMU tests of this module run on both FMUs (conftest.any_fmu)
+from helpers import fmu_path_of_any as fmu_path  # noqa: E402,F401
 
 COL = {name: i for i, name in enumerate(OUTPUT_NAMES)}
 LEAD_RUBBER = {"bearing.model": 2, "bearing.stiffness": 2.546e7, "bearing.post_yield_ratio": 0.1,
@@ -259,13 +263,23 @@ def test_a_linear_bearing_ignores_the_other_laws_parameters(fmu_path):
     assert np.array_equal(plain, other)
 
 
-def test_the_native_fmu_refuses_a_nonlinear_bearing_with_fmi2error(native_fmu_path):
-    """The native FMU has the linear law only: fmi2SetInteger of another law returns fmi2Error
-    (3) with a log line that names the FMU that has it; the instance stays usable."""
-    with FmuRunner(native_fmu_path) as r:
-        with pytest.raises(FmuError) as err:
-            r.initialize({"bearing.model": 2})
-        assert (err.value.function, err.value.status) == ("fmi2SetInteger", 3)
-        assert logged(r, "bearing.model = 2", "native FMU", "IsolatedStructureEquipment.fmu")
-        r.initialize()
-        assert r.get(["bearing.model"]) == {"bearing.model": 1}
+@pytest.mark.parametrize("integrator", [1, 2])
+@pytest.mark.parametrize("law", [LEAD_RUBBER, SLIDER, PENDULUM], ids=["bilinear", "sliding",
+                                                                      "pendulum"])
+def test_the_native_fmu_equals_the_pythonfmu_fmu_through_fmpy(pythonfmu_path, native_fmu_path,
+                                                              elcentro_scaled, law, integrator):
+    """Each law under El Centro, both integrators (Newmark with a finite stick for the sliding
+    laws), driven by fmpy's simulate_fmu: the C port (fmu_src/native/bearings.c) runs the
+    Python law's algorithm operation for operation, so every output agrees to 1e-12 of its
+    peak (it is bit-identical here; the bound leaves room for another libm's pow)."""
+    t, a = elcentro_scaled
+    params = dict(law, integrator=integrator)
+    if integrator == 2 and law is not LEAD_RUBBER:
+        params["bearing.stick_stiffness"] = 5e8
+    names = list(OUTPUT_NAMES)
+    py = simulate(pythonfmu_path, t[:1001], a[:1001], 0.02, outputs=names, **params)
+    nat = simulate(native_fmu_path, t[:1001], a[:1001], 0.02, outputs=names, **params)
+    assert np.any(py["bearing.slip_state"] != 0.0)  # it yielded / slid
+    for name in names:
+        peak = np.max(np.abs(py[name]))
+        assert np.max(np.abs(nat[name] - py[name])) <= 1e-12 * max(peak, 1e-300), name
