@@ -19,9 +19,9 @@ DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": 53.76, "stepSize": 0.02}
 EXACT, NEWMARK = 1, 2
 INTEGRATORS = {EXACT: "exact", NEWMARK: "newmark"}
 #: bearing laws (fmu_src/bearings.py); the linear elastomeric bearing of eq. 22.11 is the default
-LINEAR, BILINEAR, SLIDING, PENDULUM = 1, 2, 3, 4
+LINEAR, BILINEAR, SLIDING, PENDULUM, BOUC_WEN = 1, 2, 3, 4, 5
 BEARING_LAWS = {LINEAR: "linear", BILINEAR: "bilinear", SLIDING: "sliding",
-                PENDULUM: "friction pendulum"}
+                PENDULUM: "friction pendulum", BOUC_WEN: "Bouc-Wen"}
 
 _MASS = ("kg", "Mass")
 _STIFFNESS = ("N/m", "TranslationalSpringConstant")
@@ -76,12 +76,17 @@ VARIABLES = (
               "(eq. 22.11); 2 bilinear hysteretic (lead-rubber: initial stiffness "
               "bearing.stiffness, yield force, post-yield ratio, kinematic hardening) + c_b v_b; "
               "3 flat sliding (Coulomb friction mu W, W = (m_e + m_s + m_b) 9.80665 m/s2, "
-              "stick-slip) + c_b v_b; 4 friction pendulum (3 plus the restoring stiffness W/R)",
-              type=INTEGER, min=LINEAR, max=PENDULUM),
-    parameter("bearing.yield_force", 2.0e5, "F_y: yield force of the bilinear bearing (law 2)",
+              "stick-slip) + c_b v_b; 4 friction pendulum (3 plus the restoring stiffness W/R); "
+              "5 smooth Bouc-Wen hysteresis (alpha k_1 x_b + (1 - alpha) k_1 z, the hysteretic "
+              "displacement z of the bearing.bouc_wen_* parameters, yield displacement "
+              "F_y / k_1) + c_b v_b",
+              type=INTEGER, min=LINEAR, max=BOUC_WEN),
+    parameter("bearing.yield_force", 2.0e5, "F_y: yield force of the bilinear and Bouc-Wen "
+              "bearings (laws 2, 5)",
               *_FORCE, min=0.0),
     parameter("bearing.post_yield_ratio", 0.1, "alpha: post-yield stiffness over the initial "
-              "stiffness, in [0, 1] (law 2; 1: the linear bearing)", *_RATIO, min=0.0, max=1.0),
+              "stiffness, in [0, 1] (laws 2, 5; 1: the linear bearing)", *_RATIO, min=0.0,
+              max=1.0),
     parameter("bearing.friction_coefficient", 0.05, "mu: friction coefficient of the sliding "
               "surface (laws 3, 4; Table 22.1)", *_RATIO, min=0.0),
     parameter("bearing.radius", 1.6, "R: radius of the friction pendulum's concave surface "
@@ -90,6 +95,18 @@ VARIABLES = (
               "k_p: stiffness of the sliding bearings while stuck (laws 3, 4; as OpenSees' "
               "ElasticPP); 0: rigid stick, the base moves with the ground (exact integrator "
               "only)"),
+    parameter("bearing.bouc_wen_a", 1.0, "A of the Bouc-Wen law (5): z' = v_b (A - |z/D_y|^n "
+              "(gamma + beta sgn(v_b z))), D_y = F_y / k_1; the initial tangent is "
+              "(alpha + (1 - alpha) A) k_1", *_RATIO, min=0.0),
+    parameter("bearing.bouc_wen_beta", 0.5, "beta of the Bouc-Wen law (5), dimensionless (z "
+              "scaled by D_y; OpenSees' BoucWen beta is beta / D_y^n); beta + gamma > 0 bounds "
+              "|z| by D_y (A / (beta + gamma))^(1/n)", *_RATIO),
+    parameter("bearing.bouc_wen_gamma", 0.5, "gamma of the Bouc-Wen law (5), dimensionless "
+              "(OpenSees' BoucWen gamma is gamma / D_y^n); beta = gamma = 1/2: unloading at the "
+              "initial tangent", *_RATIO),
+    parameter("bearing.bouc_wen_n", 1.0, "n of the Bouc-Wen law (5), in [1, 20]: the "
+              "sharpness of the yield transition (large n: the bilinear law)", *_RATIO, min=1.0,
+              max=20.0),
     # -- outputs, in the order the kernel's stepper writes them ---------------------------------
     output("equipment.displacement", *_LENGTH,
            "x_e: equipment displacement relative to the ground"),
@@ -136,13 +153,15 @@ VARIABLES = (
     output("bearing.plastic_displacement", *_LENGTH,
            "x_p: plastic offset of the bearing's yielding element (law 2: the elastic-plastic "
            "part's force is (1 - alpha) k_1 (x_b - x_p); laws 3, 4: where the bearing last "
-           "stuck, x_b - F/k_p; 0 for the linear law)"),
+           "stuck, x_b - F/k_p; law 5: x_b - z; 0 for the linear law)"),
     output("bearing.slip_state", *_RATIO,
            "+1 / -1: the bearing yields or slides in the positive / negative direction; 0: "
-           "elastic or stuck (always 0 for the linear law)"),
+           "elastic or stuck (always 0 for the linear law); law 5: z over its bound "
+           "D_y (A / (beta + gamma))^(1/n), continuous in [-1, 1]"),
     output("bearing.dissipated_energy", "J", "Energy",
            "energy dissipated by yielding or friction so far, the integral of F_p |dx_p| "
-           "(the viscous c_b v_b^2 excluded; 0 for the linear law)"),
+           "(law 5: of (1 - alpha) k_1 z (v_b - z'/A)); the viscous c_b v_b^2 excluded; 0 for "
+           "the linear law)"),
     # -- calculated parameters, in the order kernel.calculated_parameters returns them ----------
     calculated("natural_frequency[1]", *_FREQUENCY, "omega_1: lowest undamped natural "
                "frequency, K phi = omega^2 M phi (eq. 22.12)", _MASS_STIFFNESS + ("fixed_base",),

@@ -16,6 +16,15 @@
 #define NW BEARING_NW
 #define XB 2
 #define VB 5
+/* Bouc-Wen (bearings.py's BoucWen): Newton iterations and tolerance (of z_max); RK4 substeps
+ * halved while they move z by more than BW_SPLIT z_max, cross v_b = 0 or z = 0, or are too
+ * long for z's stiffness, to depth BW_DEPTH; RK4 substeps per 1 / rho */
+#define BW_ITERATIONS 50
+#define BW_TOL 1e-15
+#define BW_SPLIT 0.05
+#define BW_DEPTH 12
+#define BW_RHO_STEPS 4
+#define BW_RATE 0.5  /* a substep longer than this over z's stiffness n |v_b| A / z_max */
 
 static const int XP = VR_BEARING_PLASTIC_DISPLACEMENT - VR_FIRST_OUTPUT;
 static const int MODE = VR_BEARING_SLIP_STATE - VR_FIRST_OUTPUT;
@@ -43,20 +52,31 @@ static double weight(const double *r) {
 
 int bearing_validate(const double *r, const int *i, char *msg, size_t size) {
     int law = i[VR_BEARING_MODEL], j, n = 0;
-    struct { int vr; const char *requirement; int ok; } checks[2];
-    if (law < BEARING_LINEAR || law > BEARING_PENDULUM) {
+    struct { int vr; const char *requirement; int ok; } checks[6];
+    if (law < BEARING_LINEAR || law > BEARING_BOUC_WEN) {
         char text[40];
         snprintf(text, sizeof text, "%d", law);
         return model_invalid(msg, size, VR_BEARING_MODEL, text, "one of 1 (linear), "
-                             "2 (bilinear), 3 (sliding), 4 (friction pendulum)");
+                             "2 (bilinear), 3 (sliding), 4 (friction pendulum), 5 (Bouc-Wen)");
     }
     if (law == BEARING_LINEAR) return 0;
-    if (law == BEARING_BILINEAR) {
+    if (law == BEARING_BILINEAR || law == BEARING_BOUC_WEN) {
         double fy = r[VR_BEARING_YIELD_FORCE], alpha = r[VR_BEARING_POST_YIELD_RATIO];
         checks[n].vr = VR_BEARING_YIELD_FORCE; checks[n].requirement = "positive";
         checks[n++].ok = fy > 0.0;
         checks[n].vr = VR_BEARING_POST_YIELD_RATIO; checks[n].requirement = "in [0, 1]";
         checks[n++].ok = 0.0 <= alpha && alpha <= 1.0;
+        if (law == BEARING_BOUC_WEN) {
+            double bn = r[VR_BEARING_BOUC_WEN_N];
+            checks[n].vr = VR_BEARING_BOUC_WEN_A; checks[n].requirement = "positive";
+            checks[n++].ok = r[VR_BEARING_BOUC_WEN_A] > 0.0;
+            checks[n].vr = VR_BEARING_BOUC_WEN_N; checks[n].requirement = "in [1, 20]";
+            checks[n++].ok = 1.0 <= bn && bn <= 20.0;
+            checks[n].vr = VR_BEARING_BOUC_WEN_BETA; checks[n].requirement = "finite";
+            checks[n++].ok = 1;
+            checks[n].vr = VR_BEARING_BOUC_WEN_GAMMA; checks[n].requirement = "finite";
+            checks[n++].ok = 1;
+        }
     } else {
         checks[n].vr = VR_BEARING_FRICTION_COEFFICIENT; checks[n].requirement = ">= 0";
         checks[n++].ok = r[VR_BEARING_FRICTION_COEFFICIENT] >= 0.0;
@@ -71,10 +91,21 @@ int bearing_validate(const double *r, const int *i, char *msg, size_t size) {
         if (!checks[j].ok) return model_invalid_real(msg, size, checks[j].vr, x,
                                                      checks[j].requirement);
     }
-    if (law == BEARING_BILINEAR && !(r[VR_BEARING_STIFFNESS] > 0.0))
+    if ((law == BEARING_BILINEAR || law == BEARING_BOUC_WEN) && !(r[VR_BEARING_STIFFNESS] > 0.0))
         return model_invalid_real(msg, size, VR_BEARING_STIFFNESS, r[VR_BEARING_STIFFNESS],
-                                  "positive for the bilinear law (its initial stiffness k_1)");
-    if (law != BEARING_BILINEAR && i[VR_INTEGRATOR] == MODEL_NEWMARK &&
+                                  law == BEARING_BILINEAR
+                                  ? "positive for the bilinear law (its initial stiffness k_1)"
+                                  : "positive for the Bouc-Wen law (its initial stiffness k_1)");
+    if (law == BEARING_BOUC_WEN &&
+        !(r[VR_BEARING_BOUC_WEN_BETA] + r[VR_BEARING_BOUC_WEN_GAMMA] > 0.0)) {
+        char text[200], beta[40];
+        model_repr_double(-r[VR_BEARING_BOUC_WEN_BETA], beta, sizeof beta);
+        snprintf(text, sizeof text, "> -beta = %s (beta + gamma > 0 bounds the hysteretic "
+                 "displacement z)", beta);
+        return model_invalid_real(msg, size, VR_BEARING_BOUC_WEN_GAMMA,
+                                  r[VR_BEARING_BOUC_WEN_GAMMA], text);
+    }
+    if ((law == BEARING_SLIDING || law == BEARING_PENDULUM) && i[VR_INTEGRATOR] == MODEL_NEWMARK &&
         r[VR_BEARING_STICK_STIFFNESS] == 0.0 && r[VR_BEARING_FRICTION_COEFFICIENT] > 0.0)
         return model_invalid_real(msg, size, VR_BEARING_STICK_STIFFNESS, 0.0,
                                   "positive with integrator 2 (Newmark-beta has no tangent for "
@@ -86,7 +117,7 @@ int bearing_validate(const double *r, const int *i, char *msg, size_t size) {
 
 /* (k_lin, k_p, F_p) of the law (bearings.py's element; k_p infinite: a rigid stick) */
 static void element(const double *r, const int *i, double *k_lin, double *k_p, double *f_p) {
-    if (i[VR_BEARING_MODEL] == BEARING_BILINEAR) {
+    if (i[VR_BEARING_MODEL] == BEARING_BILINEAR || i[VR_BEARING_MODEL] == BEARING_BOUC_WEN) {
         double alpha = r[VR_BEARING_POST_YIELD_RATIO], k_1 = r[VR_BEARING_STIFFNESS];
         *k_lin = alpha * k_1;
         *k_p = (1.0 - alpha) * k_1;
@@ -172,6 +203,39 @@ void bearing_init(Bearing *b, const double *r, const int *i, const double rows[]
     b->m[0] = r[VR_EQUIPMENT_MASS]; b->m[1] = r[VR_STRUCTURE_MASS]; b->m[2] = b->m_b;
     chain(b->k, r[VR_EQUIPMENT_STIFFNESS], b->k_s, b->k_lin);
     chain(b->c, r[VR_EQUIPMENT_DAMPING], b->c_s, b->c_b);
+    if (i[VR_BEARING_MODEL] == BEARING_BOUC_WEN) {  /* bearings.py's BoucWen */
+        double k_1 = r[VR_BEARING_STIFFNESS], alpha = r[VR_BEARING_POST_YIELD_RATIO];
+        double kt[3][3], sm[36];
+        b->bouc_wen = 1;
+        b->k_h = (1.0 - alpha) * k_1;
+        b->d_y = r[VR_BEARING_YIELD_FORCE] / k_1;
+        b->bw_a = r[VR_BEARING_BOUC_WEN_A];
+        b->bw_beta = r[VR_BEARING_BOUC_WEN_BETA];
+        b->bw_gamma = r[VR_BEARING_BOUC_WEN_GAMMA];
+        b->bw_n = r[VR_BEARING_BOUC_WEN_N];
+        b->z_max = b->d_y * pow(b->bw_a / (b->bw_beta + b->bw_gamma), 1.0 / b->bw_n);
+        /* substeps from the state matrix at the initial tangent k_lin + k_h A */
+        chain(kt, r[VR_EQUIPMENT_STIFFNESS], b->k_s, b->k_lin + b->k_h * b->bw_a);
+        memset(sm, 0, sizeof sm);
+        for (p = 0; p < 3; p++) {
+            sm[p * 6 + 3 + p] = 1.0;
+            for (q = 0; q < 3; q++) {
+                sm[(3 + p) * 6 + q] = -kt[p][q] / b->m[p];
+                sm[(3 + p) * 6 + 3 + q] = -b->c[p][q] / b->m[p];
+            }
+        }
+        model_balance(6, sm, d);
+        for (q = 0; q < 6; q++) {
+            double col = 0.0;
+            for (p = 0; p < 6; p++) col += fabs(sm[p * 6 + q]);
+            if (col > b->rho) b->rho = col;
+        }
+        b->rigid = b->free_ = 0;
+        memcpy(b->acc_e, rows[0], sizeof b->acc_e);
+        memcpy(b->acc_s, rows[1], sizeof b->acc_s);
+        memcpy(b->shear, rows[3], sizeof b->shear);
+        return;
+    }
     for (stick = 0; stick < 2; stick++) {
         augmented(b, stick, b->aug[stick]);
         memcpy(a, b->aug[stick], sizeof a);
@@ -200,13 +264,16 @@ int bearing_maps(const Bearing *b, double h, BearingMap *map) {
         map->hs = h / map->n;
         return 0;
     }
-    /* event-detection substeps of at most 1/rho inside each of the user's substeps */
-    per = ceil(b->rho * h / b->substeps);
+    /* event-detection substeps of at most 1/rho inside each of the user's substeps (Bouc-Wen:
+     * RK4 substeps of 1/(4 rho)) */
+    per = b->bouc_wen ? ceil(BW_RHO_STEPS * b->rho * h / b->substeps)
+                      : ceil(b->rho * h / b->substeps);
     if (!(per >= 1.0)) per = 1.0;  /* (NaN too: the map then is not finite) */
     if (!(per * b->substeps <= BEARING_MAX_SUBSTEPS)) return 2;
     map->per = (int)per;
     map->n = b->substeps * map->per;
     map->hs = h / map->n;
+    if (b->bouc_wen) return 0;
     for (stick = 0; stick < 2; stick++) {
         for (p = 0; p < NW; p++)
             for (q = 0; q < NW; q++) scaled[p * NW + q] = b->aug[stick][p][q] * map->hs;
@@ -430,6 +497,130 @@ static int exact_step(const Bearing *b, const BearingMap *mp, double h, double *
     return write_outputs(out, z, v);
 }
 
+/* -- Bouc-Wen -------------------------------------------------------------------------------- */
+
+static double bw_rate(const Bearing *b, double z, double v_b) {
+    double s = v_b * z > 0.0 ? 1.0 : -1.0;
+    return v_b * (b->bw_a - pow(fabs(z) / b->d_y, b->bw_n) * (b->bw_gamma + b->bw_beta * s));
+}
+
+/* y = (x, v, z, dissipated energy) */
+static void bw_rhs(const Bearing *b, const double *y, double ag, double *dy) {
+    double f[3], dz;
+    int p, q;
+    for (p = 0; p < 3; p++) {
+        double sum = 0.0;
+        for (q = 0; q < 3; q++) sum += b->k[p][q] * y[q] + b->c[p][q] * y[3 + q];
+        f[p] = sum;
+    }
+    f[2] += b->k_h * y[6];
+    dz = bw_rate(b, y[6], y[5]);
+    dy[0] = y[3]; dy[1] = y[4]; dy[2] = y[5];
+    for (p = 0; p < 3; p++) dy[3 + p] = -f[p] / b->m[p] - ag;
+    dy[6] = dz;
+    dy[7] = b->k_h * y[6] * (y[5] - dz / b->bw_a);
+}
+
+static void bw_rk4(const Bearing *b, const double *y, double a0, double r, double hs,
+                   double *out) {
+    double k1[8], k2[8], k3[8], k4[8], t[8];
+    int p;
+    bw_rhs(b, y, a0, k1);
+    for (p = 0; p < 8; p++) t[p] = y[p] + 0.5 * hs * k1[p];
+    bw_rhs(b, t, a0 + r * (0.5 * hs), k2);
+    for (p = 0; p < 8; p++) t[p] = y[p] + 0.5 * hs * k2[p];
+    bw_rhs(b, t, a0 + r * (0.5 * hs), k3);
+    for (p = 0; p < 8; p++) t[p] = y[p] + hs * k3[p];
+    bw_rhs(b, t, a0 + r * hs, k4);
+    for (p = 0; p < 8; p++) out[p] = y[p] + hs / 6.0 * (k1[p] + 2.0 * k2[p] + 2.0 * k3[p] + k4[p]);
+}
+
+static void bw_advance(const Bearing *b, const double *y, double a0, double r, double hs,
+                       int depth, double *out) {
+    double y1[8];
+    bw_rk4(b, y, a0, r, hs, y1);
+    if (depth < BW_DEPTH && (fabs(y1[6] - y[6]) > BW_SPLIT * b->z_max || y1[5] * y[5] < 0.0
+                             || y1[6] * y[6] < 0.0
+                             || hs * (fabs(y[5]) > fabs(y1[5]) ? fabs(y[5]) : fabs(y1[5]))
+                                > BW_RATE * b->z_max / (b->bw_n * b->bw_a))) {
+        double half = 0.5 * hs, mid[8];
+        bw_advance(b, y, a0, r, half, depth + 1, mid);
+        bw_advance(b, mid, a0 + r * half, r, half, depth + 1, y1);
+    }
+    memcpy(out, y1, sizeof y1);
+}
+
+static int bw_exact_step(const Bearing *b, const BearingMap *mp, double h, double *out,
+                         double ag, double r) {
+    double y[8], v[N_WRITTEN], *peak = v + 7, start = 0.0, ae = 0.0, as = 0.0, ab = 0.0;
+    double f_b = 0.0;
+    int j;
+    memcpy(y, out, 6 * sizeof *y);
+    y[6] = out[XB] - out[XP];
+    y[7] = out[ENERGY];
+    for (j = 0; j < 6; j++) peak[j] = out[WRITTEN[FIRST_WRITTEN_PEAK + j] - VR_FIRST_OUTPUT];
+    for (j = 0; j < mp->n; j++) {
+        double tau = j == mp->n - 1 ? h : h * (j + 1) / mp->n;
+        bw_advance(b, y, ag + r * start, r, tau - start, 0, y);
+        start = tau;
+        if ((j + 1) % mp->per) continue;
+        f_b = b->k_lin * y[XB] + b->c_b * y[VB] + b->k_h * y[6];
+        ae = dot(6, b->acc_e, y);
+        as = dot(6, b->acc_s, y);
+        ab = -(b->k_s * (y[XB] - y[1]) + b->c_s * (y[VB] - y[4]) + f_b) / b->m_b;
+        if (fabs(ae) > peak[0]) peak[0] = fabs(ae);
+        if (fabs(as) > peak[1]) peak[1] = fabs(as);
+        if (fabs(ab) > peak[2]) peak[2] = fabs(ab);
+        if (fabs(y[XB]) > peak[3]) peak[3] = fabs(y[XB]);
+        if (fabs(y[1] - y[XB]) > peak[4]) peak[4] = fabs(y[1] - y[XB]);
+        if (fabs(y[0] - y[1]) > peak[5]) peak[5] = fabs(y[0] - y[1]);
+    }
+    v[0] = ae; v[1] = as; v[2] = ab; v[3] = dot(6, b->shear, y); v[4] = f_b;
+    v[5] = y[1] - y[XB]; v[6] = y[0] - y[1];
+    v[13] = y[XB] - y[6]; v[14] = y[6] / b->z_max; v[15] = y[7];
+    return write_outputs(out, y, v);
+}
+
+/* Phi and dPhi/dz of z' = v_b Phi for the direction of dx */
+static double bw_phi(const Bearing *b, double z, double dx, double *dphi) {
+    double psi = b->bw_gamma + b->bw_beta * (dx * z > 0.0 ? 1.0 : -1.0);
+    double u = fabs(z) / b->d_y, phi = b->bw_a - pow(u, b->bw_n) * psi;
+    *dphi = z == 0.0 ? 0.0
+                     : -b->bw_n * pow(u, b->bw_n - 1.0) * psi / b->d_y * (z > 0.0 ? 1.0 : -1.0);
+    return phi;
+}
+
+/* Newmark: z at x_b by backward Euler from z0 = x_b0 - x_p (as OpenSees' BoucWen), the root
+ * of g(z) = z - z0 - dx Phi(z) between z0 and +-z_max by Newton steps kept inside the bracket
+ * by bisection; the force, *kt the tangent, *xp1 = x_b - z */
+static double bw_update(const Bearing *b, double x_b, double x_b0, double x_p, double *kt,
+                        double *xp1) {
+    double z0 = x_b0 - x_p, dx = x_b - x_b0, z = z0, lo, hi, phi, dphi, slope;
+    int it;
+    if (dx > 0.0) { lo = z0; hi = z0 > b->z_max ? z0 : b->z_max; }
+    else { lo = z0 < -b->z_max ? z0 : -b->z_max; hi = z0; }
+    for (it = 0; it < BW_ITERATIONS; it++) {
+        double g, nxt;
+        int done;
+        phi = bw_phi(b, z, dx, &dphi);
+        g = z - z0 - dx * phi;
+        if (g > 0.0) hi = z;
+        else if (g < 0.0) lo = z;
+        else break;
+        slope = 1.0 - dx * dphi;
+        nxt = slope > 0.0 ? z - g / slope : 0.5 * (lo + hi);
+        if (!(lo < nxt && nxt < hi)) nxt = 0.5 * (lo + hi);
+        done = fabs(nxt - z) <= BW_TOL * b->z_max;
+        z = nxt;
+        if (done) break;
+    }
+    phi = bw_phi(b, z, dx, &dphi);
+    slope = 1.0 - dx * dphi;
+    *kt = slope > 0.0 ? b->k_h * phi / slope : 0.0;
+    *xp1 = x_b - z;
+    return b->k_h * z;
+}
+
 /* -- Newmark-beta with Newton iterations ----------------------------------------------------- */
 
 /* a x = rhs by Cramer's rule (bearings.py's _solve3, term for term) */
@@ -447,9 +638,12 @@ static void solve3(const double a[3][3], const double rhs[3], double x[3]) {
             + b0 * (a10 * a21 - a11 * a20)) / det;
 }
 
-/* the EPP force, tangent and x_p by return mapping from the committed x_p */
-static double epp(const Bearing *b, double x_b, double x_p, double *kt, double *xp1) {
+/* the hysteretic element's force, tangent and x_p at x_b from the committed x_p (and x_b0):
+ * the EPP's return mapping, or Bouc-Wen's update */
+static double epp(const Bearing *b, double x_b, double x_b0, double x_p, double *kt,
+                  double *xp1) {
     double trial;
+    if (b->bouc_wen) return bw_update(b, x_b, x_b0, x_p, kt, xp1);
     *xp1 = x_p;
     *kt = 0.0;
     if (b->f_p == 0.0 || b->k_p == 0.0) return 0.0;
@@ -466,7 +660,8 @@ static int newmark_step(const Bearing *b, const BearingMap *mp, double h, double
     double g = b->gamma, be = b->beta, hs = mp->hs, c0, c1, keff[3][3];
     double x[3], v[3], z[6], vals[N_WRITTEN], *peak = vals + 7, start = 0.0, f = 0.0, f_b = 0.0;
     double x_p = out[XP], energy = out[ENERGY], ae = 0.0, as = 0.0, ab = 0.0, kt, xp1;
-    int mode = 0, s, p, q, it;
+    double mode = 0.0;
+    int s, p, q, it;
     c0 = 1.0 / (be * hs * hs);
     c1 = g / (be * hs);
     for (p = 0; p < 3; p++)
@@ -478,7 +673,7 @@ static int newmark_step(const Bearing *b, const BearingMap *mp, double h, double
         double tau = s == mp->n - 1 ? h : h * (s + 1) / mp->n;
         double a_start = ag + r * start, a_end = ag + r * tau, f_n, acc[3], xt[3], vt[3];
         double x1[3], a1[3], v1[3], res[3], dx[3], jac[3][3];
-        f_n = epp(b, x[2], x_p, &kt, &xp1);
+        f_n = epp(b, x[2], x[2], x_p, &kt, &xp1);
         for (p = 0; p < 3; p++) {
             double sum = 0.0;
             for (q = 0; q < 3; q++) sum += c[p][q] * v[q] + k[p][q] * x[q];
@@ -495,7 +690,7 @@ static int newmark_step(const Bearing *b, const BearingMap *mp, double h, double
                 a1[p] = c0 * (x1[p] - xt[p]);
                 v1[p] = vt[p] + g * hs * a1[p];
             }
-            f = epp(b, x1[2], x_p, &kt, &xp1);
+            f = epp(b, x1[2], x[2], x_p, &kt, &xp1);
             for (p = 0; p < 3; p++) {
                 double sum = 0.0;
                 for (q = 0; q < 3; q++) sum += c[p][q] * v1[q] + k[p][q] * x1[q];
@@ -515,8 +710,12 @@ static int newmark_step(const Bearing *b, const BearingMap *mp, double h, double
             a1[p] = c0 * (x1[p] - xt[p]);
             v1[p] = vt[p] + g * hs * a1[p];
         }
-        f = epp(b, x1[2], x_p, &kt, &xp1);
-        if (xp1 != x_p) {
+        f = epp(b, x1[2], x[2], x_p, &kt, &xp1);
+        if (b->bouc_wen) {  /* the dissipation rate at the step's end; the slip state z/z_max */
+            double z0 = x[2] - x_p, z1 = x1[2] - xp1;
+            energy += b->k_h * z1 * ((x1[2] - x[2]) - (z1 - z0) / b->bw_a);
+            mode = z1 / b->z_max;
+        } else if (xp1 != x_p) {
             energy += fabs(f) * fabs(xp1 - x_p);
             mode = xp1 > x_p ? 1 : -1;
         } else {
@@ -547,5 +746,6 @@ static int newmark_step(const Bearing *b, const BearingMap *mp, double h, double
 
 int bearing_step(const Bearing *b, const BearingMap *map, double h, double *out, double ag,
                  double r) {
-    return b->newmark ? newmark_step(b, map, h, out, ag, r) : exact_step(b, map, h, out, ag, r);
+    if (b->newmark) return newmark_step(b, map, h, out, ag, r);
+    return b->bouc_wen ? bw_exact_step(b, map, h, out, ag, r) : exact_step(b, map, h, out, ag, r);
 }

@@ -1,5 +1,5 @@
 /*
- * The nonlinear bearing laws (bilinear lead-rubber, flat sliding, friction pendulum) in C99
+ * The nonlinear bearing laws (bilinear lead-rubber, flat sliding, friction pendulum, Bouc-Wen) in C99
  * with libc/libm only: the native twin of fmu_src/bearings.py, algorithm for algorithm (the
  * same material, event functions, Taylor degree, bisection and Newton iterations), so the two
  * FMUs agree to round-off. See bearings.py for the physics and what is exact.
@@ -21,6 +21,7 @@
 #define BEARING_BILINEAR 2
 #define BEARING_SLIDING 3
 #define BEARING_PENDULUM 4
+#define BEARING_BOUC_WEN 5
 /* event-detection substeps in one communication step at most (bearings.py's MAX_SUBSTEPS) */
 #define BEARING_MAX_SUBSTEPS 1000000
 #define BEARING_MAX_SUBSTEPS_TEXT "1000000"
@@ -35,6 +36,9 @@ typedef struct {
     int ev_n[3];
     double m[3], k[3][3], c[3][3];          /* eq. 22.11 with k_b = k_lin (Newmark) */
     double acc_e[6], acc_s[6], shear[6];    /* the output rows the stepper writes */
+    /* Bouc-Wen (law 5; bearings.py's BoucWen): F_h = k_h z, z' = v_b (A - |z/D_y|^n ...) */
+    int bouc_wen;
+    double k_h, d_y, bw_a, bw_beta, bw_gamma, bw_n, z_max;
 } Bearing;
 
 /* What a communication step size h needs: the substeps and (exact) each mode's map. */
