@@ -56,6 +56,8 @@ CASES = {
     "friction_pendulum": {"bearing.model": 4, "bearing.friction_coefficient": 0.05,
                           "bearing.radius": 1.5523},
     "sliding_newmark": {"bearing.model": 3, "integrator": 2, "bearing.stick_stiffness": 5e8},
+    "bouc_wen": {"bearing.model": 5, "bearing.stiffness": 2.546e7, "bearing.post_yield_ratio": 0.1,
+                 "bearing.yield_force": 2.196e5, "bearing.bouc_wen_n": 2.0},
 }
 #: the DLLs every Windows has: the FMU's DLL may import these only
 SYSTEM_DLLS = {"kernel32.dll", "msvcrt.dll"}

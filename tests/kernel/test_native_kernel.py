@@ -200,8 +200,12 @@ def random_bearing(rng, law, integrator, substeps):
               "bearing.yield_force": w * rng.uniform(0.02, 0.2),
               "bearing.post_yield_ratio": rng.uniform(0.0, 0.3),
               "bearing.friction_coefficient": rng.uniform(0.0, 0.12),
-              "bearing.radius": rng.uniform(0.5, 4.0)})
-    if law == 2:
+              "bearing.radius": rng.uniform(0.5, 4.0),
+              "bearing.bouc_wen_a": rng.uniform(0.7, 1.3),
+              "bearing.bouc_wen_n": rng.uniform(1.0, 4.0),
+              "bearing.bouc_wen_beta": rng.uniform(0.2, 0.8),
+              "bearing.bouc_wen_gamma": rng.uniform(-0.1, 0.6)})
+    if law in (2, 5):
         p["bearing.stiffness"] *= 10.0  # the initial stiffness of a lead-rubber bearing
     elif integrator == 2 or rng.uniform() < 0.5:
         p["bearing.stick_stiffness"] = w / 1e-3 * 10 ** rng.uniform(0, 1)  # D_y 0.1-1 mm
@@ -209,7 +213,7 @@ def random_bearing(rng, law, integrator, substeps):
 
 
 @pytest.mark.parametrize("integrator,substeps", [(1, 1), (2, 1), (1, 3), (2, 2)])
-@pytest.mark.parametrize("law", [2, 3, 4])
+@pytest.mark.parametrize("law", [2, 3, 4, 5])
 def test_bearing_steps_equal_the_python_kernel_over_el_centro(native, elcentro_scaled, law,
                                                              integrator, substeps):
     """Every output of every law, zero- and first-order hold, the step size changing mid-run
@@ -235,7 +239,7 @@ def test_bearing_steps_equal_the_python_kernel_over_el_centro(native, elcentro_s
             ref_rows.append(list(ref))
         got, want = np.array(got_rows), np.array(ref_rows)
         assert np.any(want[:, interface.OUTPUT_NAMES.index("bearing.slip_state")] != 0.0) \
-            or p["bearing.friction_coefficient"] < 0.03 or law == 2
+            or p["bearing.friction_coefficient"] < 0.03 or law in (2, 5)
         peak = np.max(np.abs(want), axis=0)
         err = np.max(np.abs(got - want), axis=0)
         bad = [(interface.OUTPUT_NAMES[j], err[j] / peak[j]) for j in range(N_OUT)
@@ -244,7 +248,7 @@ def test_bearing_steps_equal_the_python_kernel_over_el_centro(native, elcentro_s
 
 
 @pytest.mark.parametrize("params", [
-    {"bearing.model": 5}, {"bearing.model": 0}, {"bearing.model": 2, "bearing.yield_force": 0.0},
+    {"bearing.model": 7}, {"bearing.model": 0}, {"bearing.model": 2, "bearing.yield_force": 0.0},
     {"bearing.model": 2, "bearing.yield_force": math.nan},
     {"bearing.model": 2, "bearing.post_yield_ratio": 1.5},
     {"bearing.model": 2, "bearing.post_yield_ratio": -math.inf},
@@ -253,7 +257,16 @@ def test_bearing_steps_equal_the_python_kernel_over_el_centro(native, elcentro_s
     {"bearing.model": 4, "bearing.radius": 0.0}, {"bearing.model": 4, "bearing.radius": -2.5},
     {"bearing.model": 3, "bearing.stick_stiffness": -1.0},
     {"bearing.model": 3, "integrator": 2}, {"bearing.model": 4, "integrator": 2},
-    {"bearing.model": 2, "bearing.stiffness": 0.0},
+    {"bearing.model": 2, "bearing.stiffness": 0.0}, {"bearing.model": 6},
+    {"bearing.model": 5, "bearing.stiffness": -1.0}, {"bearing.model": 5, "bearing.yield_force": 0.0},
+    {"bearing.model": 5, "bearing.post_yield_ratio": 2.0},
+    {"bearing.model": 5, "bearing.bouc_wen_a": 0.0},
+    {"bearing.model": 5, "bearing.bouc_wen_a": math.nan},
+    {"bearing.model": 5, "bearing.bouc_wen_n": 0.5}, {"bearing.model": 5, "bearing.bouc_wen_n": 25.0},
+    {"bearing.model": 5, "bearing.bouc_wen_beta": math.inf},
+    {"bearing.model": 5, "bearing.bouc_wen_gamma": -math.nan},
+    {"bearing.model": 5, "bearing.bouc_wen_beta": 0.2, "bearing.bouc_wen_gamma": -0.2},
+    {"bearing.model": 5, "bearing.bouc_wen_beta": -0.7, "bearing.bouc_wen_gamma": 0.3},
 ])
 def test_bearing_validation_messages_equal_the_python_kernel(native, params):
     p = dict(interface.DEFAULTS, **params)
@@ -269,7 +282,7 @@ def test_bearing_step_sizes_refused_as_the_python_kernel(native):
     """A step needing more than bearings.MAX_SUBSTEPS event-detection substeps is refused with
     the Python kernel's message; a usable one is not."""
     why = ctypes.create_string_buffer(300)
-    for law, h in ((2, 0.02), (3, 0.5), (2, 1e3), (4, 1e5), (3, math.inf)):
+    for law, h in ((2, 0.02), (3, 0.5), (2, 1e3), (4, 1e5), (3, math.inf), (5, 0.05), (5, 1e5)):
         p = dict(interface.DEFAULTS, **{"bearing.model": law})
         got = native.model_select(model(native, p), h, why, 300)
         want = kernel.Kernel(p).select(h)

@@ -35,6 +35,7 @@ LEAD_RUBBER = {"bearing.model": 2, "bearing.stiffness": 2.546e7, "bearing.post_y
 SLIDER = {"bearing.model": 3, "bearing.friction_coefficient": 0.05, "bearing.damping": 0.0}
 PENDULUM = {"bearing.model": 4, "bearing.friction_coefficient": 0.05, "bearing.radius": 1.55,
             "bearing.damping": 2.0e4}
+BOUC_WEN = dict(LEAD_RUBBER, **{"bearing.model": 5, "bearing.bouc_wen_n": 2.0})
 
 
 def run_kernel(params, samples, dt, m=1):
@@ -210,8 +211,10 @@ def test_no_nan_at_any_step_size_and_input(law, h, u):
 # -- the FMU: state, validation, the native FMU ----------------------------------------------
 
 @pytest.mark.parametrize("law", [LEAD_RUBBER, SLIDER, dict(PENDULUM, integrator=2,
-                                                            **{"bearing.stick_stiffness": 2e8})],
-                         ids=["bilinear", "sliding", "pendulum-newmark"])
+                                                            **{"bearing.stick_stiffness": 2e8}),
+                                 BOUC_WEN, dict(BOUC_WEN, integrator=2)],
+                         ids=["bilinear", "sliding", "pendulum-newmark", "bouc-wen",
+                              "bouc-wen-newmark"])
 def test_fmu_state_round_trips_continue_bit_identically(fmu_path, law):
     rng = np.random.default_rng(3)
     accel = rng.normal(size=300) * 3.0
@@ -230,7 +233,7 @@ def test_fmu_state_round_trips_continue_bit_identically(fmu_path, law):
 
 
 @pytest.mark.parametrize("params,words", [
-    ({"bearing.model": 5}, ["bearing.model = 5", "one of 1 (linear)"]),
+    ({"bearing.model": 6}, ["bearing.model = 6", "one of 1 (linear)", "5 (Bouc-Wen)"]),
     ({"bearing.model": 2, "bearing.yield_force": 0.0}, ["bearing.yield_force = 0.0", "positive"]),
     ({"bearing.model": 2, "bearing.post_yield_ratio": 1.5},
      ["bearing.post_yield_ratio = 1.5", "in [0, 1]"]),
@@ -241,6 +244,10 @@ def test_fmu_state_round_trips_continue_bit_identically(fmu_path, law):
      ["bearing.stick_stiffness = -1.0", "non-negative"]),
     ({"bearing.model": 3, "integrator": 2}, ["bearing.stick_stiffness = 0.0", "integrator 2"]),
     ({"bearing.model": 2, "bearing.stiffness": 0.0}, ["bearing.stiffness = 0.0", "positive"]),
+    ({"bearing.model": 5, "bearing.bouc_wen_n": 0.5}, ["bearing.bouc_wen_n = 0.5", "in [1, 20]"]),
+    ({"bearing.model": 5, "bearing.bouc_wen_a": -1.0}, ["bearing.bouc_wen_a = -1.0", "positive"]),
+    ({"bearing.model": 5, "bearing.bouc_wen_gamma": -0.5},
+     ["bearing.bouc_wen_gamma = -0.5", "> -beta = -0.5", "beta + gamma > 0"]),
 ])
 def test_bad_bearing_parameters_fail_initialisation_with_one_line(fmu_path, params, words):
     with FmuRunner(fmu_path) as r:
@@ -264,8 +271,8 @@ def test_a_linear_bearing_ignores_the_other_laws_parameters(fmu_path):
 
 
 @pytest.mark.parametrize("integrator", [1, 2])
-@pytest.mark.parametrize("law", [LEAD_RUBBER, SLIDER, PENDULUM], ids=["bilinear", "sliding",
-                                                                      "pendulum"])
+@pytest.mark.parametrize("law", [LEAD_RUBBER, SLIDER, PENDULUM, BOUC_WEN],
+                         ids=["bilinear", "sliding", "pendulum", "bouc-wen"])
 def test_the_native_fmu_equals_the_pythonfmu_fmu_through_fmpy(pythonfmu_path, native_fmu_path,
                                                               elcentro_scaled, law, integrator):
     """Each law under El Centro, both integrators (Newmark with a finite stick for the sliding
@@ -274,7 +281,7 @@ def test_the_native_fmu_equals_the_pythonfmu_fmu_through_fmpy(pythonfmu_path, na
     peak (it is bit-identical here; the bound leaves room for another libm's pow)."""
     t, a = elcentro_scaled
     params = dict(law, integrator=integrator)
-    if integrator == 2 and law is not LEAD_RUBBER:
+    if integrator == 2 and law["bearing.model"] in (3, 4):
         params["bearing.stick_stiffness"] = 5e8
     names = list(OUTPUT_NAMES)
     py = simulate(pythonfmu_path, t[:1001], a[:1001], 0.02, outputs=names, **params)
