@@ -5,7 +5,7 @@ k_b x_b + c_b v_b in the base row of eq. 22.11:
 
     m_b x_b'' + c_s (v_b - v_s) + k_s (x_b - x_s) + F_b = -m_b a_g
 
-Every law here is one material (OpenSees' element/material split): a linear spring k_lin and
+Laws 2-4 are one material each (OpenSees' element/material split): a linear spring k_lin and
 the bearing's dashpot c_b in parallel with one elastic-perfectly-plastic (EPP) element of
 stiffness k_p and strength F_p, whose force is F_p = k_p (x_b - x_p) while elastic (|F| < F_p)
 and +-F_p while yielding or sliding (x_p, the plastic offset, then follows x_b):
@@ -38,6 +38,11 @@ Newmark-beta (integrator 2): the textbook recurrence with the EPP force by retur
 Newton iterations on the end-of-step equilibrium (consistent tangent: k_p elastic, 0 plastic),
 as OpenSees' Newmark + Newton with the same materials. A rigid stick has no stiffness for it:
 refused at validation.
+
+Bouc-Wen (law 5, ``BoucWen``) is smooth, so not piecewise linear: the spring alpha k_1 and c_b in
+parallel with (1 - alpha) k_1 z, Wen's hysteretic displacement z. The exact integrator takes
+classical RK4 substeps (bouc_wen_stepper: within 1e-5 of every peak on El Centro); Newmark-beta
+the backward-Euler z of OpenSees' BoucWen with its consistent tangent.
 """
 
 import math
