@@ -1,10 +1,11 @@
 """The nonlinear bearings through the FMU (fmpy's FMU2Slave via FmuRunner, first-order hold)
 against OpenSeesPy with the bearing as OpenSees' own uniaxial material (Steel01 for the
-bilinear law, ElasticPP for friction, ElasticPP + Elastic(W/R) for the pendulum; see
-opensees_bearings.py), on El Centro and a Kanai-Tajimi record.
+bilinear law, ElasticPP for friction, ElasticPP + Elastic(W/R) for the pendulum, BoucWen for
+Bouc-Wen; see opensees_bearings.py), on El Centro and a Kanai-Tajimi record.
 
-* the exact event-driven integrator against OpenSees' Newmark + Newton at a step 10 times
-  smaller (its error there is far below the bound): peaks within 0.5 %;
+* the exact event-driven integrator (Bouc-Wen: RK4) against OpenSees' Newmark + Newton at a
+  step 10 times smaller (its error there is far below the bound; Bouc-Wen's backward-Euler z
+  is first order, about 1e-4 there): peaks within 0.5 %;
 * the FMU's Newmark-beta (integrator 2, Newton) against OpenSees at the same step: the same
   algorithm, 1e-8 of each peak point by point.
 
@@ -36,6 +37,10 @@ LAWS = {
     "pendulum": {"bearing.model": 4, "bearing.friction_coefficient": 0.05,
                  "bearing.radius": 1.55, "bearing.stick_stiffness": STICK,
                  "bearing.damping": 2.0e4},
+    "bouc-wen": {"bearing.model": 5, "bearing.stiffness": 2.546e7,
+                 "bearing.post_yield_ratio": 0.1, "bearing.yield_force": 2.2e5,
+                 "bearing.bouc_wen_a": 1.0, "bearing.bouc_wen_beta": 0.6,
+                 "bearing.bouc_wen_gamma": 0.4, "bearing.bouc_wen_n": 1.5},
 }
 
 
@@ -104,7 +109,7 @@ def test_hysteresis_loops_overlaid_in_an_artefact(results):
     out = TESTS / "artifacts"
     out.mkdir(exist_ok=True)
     for record in ("elcentro", "kanai_tajimi"):
-        fig, axes = plt.subplots(1, 3, figsize=(14, 4.5))
+        fig, axes = plt.subplots(1, len(LAWS), figsize=(4.7 * len(LAWS), 4.5))
         for ax, law in zip(axes, LAWS):
             exact, _, fine, _ = results[record, law]
             ax.plot(fine[:, 2], fine[:, 3] / 1e3, lw=2.5, color="0.75", label="OpenSees")
