@@ -71,7 +71,12 @@ def plain(text):
 
 
 def _suptitle(fig, title, description):
-    fig.suptitle(f"{title}\n{plain(description)}" if description else title, fontsize=10)
+    """The figure's title and the scenario's description, wrapped to the figure's width (about
+    14 characters per inch at this size) rather than cut at its edges."""
+    import textwrap
+    width = max(40, int(fig.get_figwidth() * 14))
+    text = f"{title}\n{plain(description)}" if description else title
+    fig.suptitle("\n".join(textwrap.fill(line, width) for line in text.split("\n")), fontsize=10)
 
 
 def _symmetric(axes, values):
