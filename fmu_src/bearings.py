@@ -495,3 +495,66 @@ def newmark_stepper(p, h):
 def stepper(p, h):
     """The nonlinear stepper of the parameters' integrator for communication step h."""
     return newmark_stepper(p, h) if p["integrator"] == NEWMARK else exact_stepper(p, h)
+
+
+# ----------------------------------------------------------------------------------------------
+# Equivalent linear properties (ASCE 7-16 ch. 17, AASHTO Guide Spec. for Seismic Isolation
+# Design, Naeim & Kelly ch. 2): the secant of the loop's tip and the loop's area at amplitude D
+# ----------------------------------------------------------------------------------------------
+
+def effective_properties(p, d):
+    """The equivalent linear bearing of the law at a bearing displacement amplitude d > 0 (m),
+    for a cycle -d..+d: a dict of
+
+    * ``effective_stiffness`` k_eff = F(d)/d (N/m), the secant to the loop's tip: F(d) =
+      k_lin d + F_p once d exceeds the EPP element's yield displacement D_y = F_p/k_p (the
+      bilinear law: k_2 + Q/d with k_2 = alpha k_1, Q = (1 - alpha) F_y), k_lin + k_p below it;
+    * ``loop_energy`` E_loop = 4 F_p (d - D_y) (J), the area of the EPP element's loop (the
+      linear spring stores and returns; 0 in the elastic range);
+    * ``hysteretic_damping`` E_loop / (2 pi k_eff d^2), ASCE 7-16 eq. 17.8-2 for that loop;
+    * ``viscous_damping`` c_b / (2 sqrt(k_eff M)): the dashpot's pi c_b w d^2 per cycle at the
+      effective frequency w = sqrt(k_eff / M) over the same 2 pi k_eff d^2;
+    * ``effective_damping``, their sum;
+    * ``effective_period`` 2 pi sqrt(W / (g k_eff)) (s) (ASCE 7-16 eq. 17.5-2: the bearings
+      carry W, the superstructure taken rigid; inf for k_eff = 0);
+    * ``characteristic_strength`` Q = F_p (N), the loop's force at zero displacement;
+      ``yield_displacement`` D_y (m); ``force`` F(d) (N); and ``k_lin``, ``k_p`` (inf: rigid).
+
+    The linear law (model 1) is k_b at every amplitude, with its c_b. d must be positive and
+    finite (ValueError otherwise: the secant of a zero amplitude is the tangent, not this)."""
+    if not (d > 0.0 and d - d == 0.0):
+        raise ValueError(f"the displacement amplitude must be a positive finite number of "
+                         f"metres, not {d!r}")
+    if p["bearing.model"] == LINEAR:
+        k_lin, k_p, f_p = p["bearing.stiffness"], 0.0, 0.0
+    else:
+        k_lin, k_p, f_p = element(p)
+    # the EPP element yields (slips) at D_y = F_p / k_p: 0 for a rigid stick or no strength
+    d_y = f_p / k_p if f_p > 0.0 and 0.0 < k_p < math.inf else 0.0
+    if f_p == 0.0 or k_p == 0.0:
+        force = k_lin * d  # the element carries nothing
+    elif d > d_y:
+        force = k_lin * d + f_p
+    else:
+        force = (k_lin + k_p) * d
+    k_eff = force / d
+    e_loop = 4.0 * f_p * (d - d_y) if f_p > 0.0 and k_p > 0.0 and d > d_y else 0.0
+    if k_eff > 0.0:
+        beta_h = e_loop / (2.0 * math.pi * k_eff * d * d)
+        beta_v = viscous_damping(p, k_eff)
+        period = 2.0 * math.pi * math.sqrt(weight(p) / GRAVITY / k_eff)
+    else:  # no stiffness at all (flat sliding without friction): no period, no ratio
+        beta_h = beta_v = math.nan
+        period = math.inf
+    return {"effective_stiffness": k_eff, "force": force, "loop_energy": e_loop,
+            "hysteretic_damping": beta_h, "viscous_damping": beta_v,
+            "effective_damping": beta_h + beta_v, "effective_period": period,
+            "characteristic_strength": f_p, "yield_displacement": d_y,
+            "k_lin": k_lin, "k_p": k_p}
+
+
+def viscous_damping(p, k_eff):
+    """The damping ratio c_b adds to an equivalent linear bearing k_eff: its energy per cycle
+    pi c_b w D^2 at w = sqrt(k_eff / M), M = W / g, over 2 pi k_eff D^2, c_b / (2 sqrt(k_eff M))
+    (independent of D)."""
+    return p["bearing.damping"] / (2.0 * math.sqrt(k_eff * weight(p) / GRAVITY))

@@ -168,6 +168,9 @@ def _modal(args):
     p, code = _parameters(args)
     if p is None:
         return code
+    p, code = _linearised(p, args.displacement)
+    if p is None:
+        return code
     try:
         w, shapes, gamma, mass = model.modes(p)
     except (np.linalg.LinAlgError, ValueError, FloatingPointError) as err:
@@ -303,6 +306,10 @@ def _parameter_arguments(p):
     p.add_argument("--param", action="append", metavar="NAME=VALUE",
                    help="parameter by FMU name or derived key, e.g. "
                         "equipment.frequency_ratio=0.15 (repeatable)")
+    p.add_argument("--displacement", type=float, metavar="D",
+                   help="bearing displacement amplitude in m at which a nonlinear bearing "
+                        "(bearing.model 2, 3, 4) is replaced by its equivalent linear one, "
+                        "k_eff = F(D)/D (ASCE 7-16 ch. 17); needed for sliding bearings")
 
 
 def _parse_value(text):
@@ -313,9 +320,47 @@ def _parse_value(text):
         return text
 
 
+def _linearised(p, displacement):
+    """(the parameter set with a linear bearing, None) for modal analysis and the guideline,
+    after printing which linearisation of a nonlinear law it is (hysteresis.at_displacement);
+    or (None, exit code) after a one-line error."""
+    import math
+    from .fmu.bearings import is_nonlinear
+    from .hysteresis import LinearisationError, at_displacement
+    if displacement is not None and not (math.isfinite(displacement) and displacement > 0):
+        return None, _error(f"--displacement {displacement!r}: must be a positive number of "
+                            "metres (the bearing displacement amplitude D)")
+    if not is_nonlinear(p):
+        if displacement is not None:
+            print(f"note: --displacement {displacement:g} m is not used: "
+                  + ("a fixed base has no bearing" if p["fixed_base"] else
+                     "the linear elastomeric bearing (bearing.model = 1) has k_b at any "
+                     "amplitude"))
+        return p, None
+    try:
+        lin = at_displacement(p, displacement)
+    except LinearisationError as err:
+        return None, _error(f"--displacement D (m) is needed: {err}" if displacement is None
+                            else f"--displacement {displacement:g}: {err}")
+    if lin.displacement is None:
+        print(f"note: {lin.law} bearing without --displacement: k_b = {lin.stiffness:.6g} N/m, "
+              f"its {lin.basis}; give --displacement D (m) for the equivalent linear bearing "
+              "at an amplitude D")
+    else:
+        print(f"{lin.law} bearing linearised at D = {lin.displacement:g} m: k_b = "
+              f"{lin.stiffness:.6g} N/m, its {lin.basis}; beta_eff = "
+              f"{lin.damping:.4f} (loop {lin.damping - lin.viscous_damping:.4f} + viscous c_b "
+              f"{lin.viscous_damping:.4f}), T_eff = {lin.period:.4f} s (2 pi sqrt(W/(g k_eff)), "
+              "rigid superstructure); the modes below use k_b = k_eff")
+    return lin.parameters(p), None
+
+
 def _design(args):
     from .design import DesignError, RIGID_RATIO, assess
     p, code = _parameters(args)
+    if p is None:
+        return code
+    p, code = _linearised(p, args.displacement)
     if p is None:
         return code
     try:

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from . import model, spectra
+from . import hysteresis, model, spectra
 from .records import G
 
 #: level -> the series its spectrum is of: absolute accelerations (ground: the record)
@@ -67,7 +67,9 @@ def needed_outputs():
     """The FMU outputs these quantities are computed from (the FMU is asked for them even if
     the scenario's [simulation] outputs does not list them)."""
     names = [o for o in SPECTRUM_LEVELS.values() if o]
-    return names + [output for _, output, _, _ in COEFFICIENTS] + [o for o, _ in DEFORMATIONS]
+    names += [output for _, output, _, _ in COEFFICIENTS] + [o for o, _ in DEFORMATIONS]
+    # a nonlinear bearing's loop: its equivalent linear bearing and the modal table's k_eff
+    return list(dict.fromkeys(names + list(hysteresis.NEEDED)))
 
 
 def extremes(times, y):
@@ -97,16 +99,26 @@ def quantities(times, series, p):
     return out
 
 
-def modal(p):
+def modal(p, series=None):
     """The modal table of ``isofmu modal``: periods, frequencies, shapes, participation factors
-    and effective masses (eq. 22.12), lowest mode first."""
-    omega, shapes, participation, effective = model.modes(p)
-    return {"frequencies_rad_s": omega.tolist(),
-            "periods_s": [2 * math.pi / w if w > 0 else math.inf for w in omega],
-            "shapes": shapes.tolist(), "participation": participation.tolist(),
-            "effective_mass_kg": effective.tolist(),
-            "total_mass_kg": float(sum(p[m] for m in model.interface.MASSES
-                                       if not (p["fixed_base"] and m == "base.mass")))}
+    and effective masses (eq. 22.12), lowest mode first; with ``bearing``, the k_b they were
+    computed with and which stiffness that is. A nonlinear bearing has no one stiffness: with a
+    run's ``series`` its loop's k_eff at the case's peak base displacement (ASCE 7-16 eq.
+    17.8-1, ``hysteresis.of_run``), else the law's small-amplitude stiffness (bilinear k_1;
+    a sliding law: hysteresis.LinearisationError)."""
+    lin = None if p["fixed_base"] else (
+        hysteresis.of_run(p, series) if series is not None else hysteresis.at_displacement(p))
+    q = lin.parameters(p) if lin else p
+    omega, shapes, participation, effective = model.modes(q)
+    table = {"frequencies_rad_s": omega.tolist(),
+             "periods_s": [2 * math.pi / w if w > 0 else math.inf for w in omega],
+             "shapes": shapes.tolist(), "participation": participation.tolist(),
+             "effective_mass_kg": effective.tolist(),
+             "total_mass_kg": float(sum(q[m] for m in model.interface.MASSES
+                                        if not (q["fixed_base"] and m == "base.mass")))}
+    if lin is not None:
+        table["bearing"] = lin.json()
+    return table
 
 
 def reduction(cases, params):

@@ -1,6 +1,8 @@
 """The bearings' hysteresis in ``isofmu run``: force-displacement loops of the isolated cases
 (one PNG) and, for each nonlinear bearing, the equivalent linear properties at the peak base
-displacement as ASCE 7 chapter 17 defines them (summary.json ``equivalent_linear``).
+displacement as ASCE 7 chapter 17 defines them (summary.json ``equivalent_linear``); and the
+linear bearing that modal analysis and the design guideline (eq. 22.12, 22.13, 22.26) use for
+a nonlinear law (``Linearisation``: ``isofmu modal``, ``isofmu design``, a run's modal table).
 
 ASCE 7-16 eqs. 17.8-1 and 17.8-2, with the maximum positive and negative displacements D+ and
 D- of the record and the extreme bearing forces F+ and F- (the loop's corners; at the instant of
@@ -10,17 +12,20 @@ a displacement peak a sliding bearing is stuck and its force is anywhere within 
 
 E_loop is the energy the bearing dissipates by yielding or friction over the full cycle that
 contains the peak displacement (its ``bearing.dissipated_energy`` from the reversal before the
-peak to the reversal after the next one); the ideal loop of the law at D = (|D+| + |D-|)/2,
-4 Q_d (D - D_y), is reported beside it, Q_d the characteristic strength (the force at zero
-displacement) and D_y the yield displacement. The bearing's viscous c_b is not in E_loop.
+peak to the reversal after the next one); the ``ideal_*`` entries beside it are the law's own
+equivalent linear bearing at D = (|D+| + |D-|)/2 (``bearings.effective_properties``: the loop
+4 Q_d (D - D_y), Q_d the characteristic strength, the force at zero displacement, and D_y the
+yield displacement; its secant k_2 + Q_d/D). The bearing's viscous c_b is not in E_loop.
 """
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from .fmu.bearings import GRAVITY, element, is_nonlinear, weight
-from .fmu.structure_interface import BEARING_LAWS
+from .fmu.bearings import (GRAVITY, effective_properties, element, is_nonlinear,
+                           viscous_damping, weight)
+from .fmu.structure_interface import BEARING_LAWS, BILINEAR, LINEAR
 
 #: the outputs the loops are drawn from; a scenario lists them in [simulation] outputs
 NEEDED = ("base.displacement", "bearing.force", "bearing.dissipated_energy")
@@ -36,13 +41,16 @@ def _reversals(x):
 
 def equivalent_linear(params, x, force, energy):
     """ASCE 7 ch. 17 equivalent linear properties of one bearing time history (see the module
-    docstring), with the residual displacement (the last value of x)."""
+    docstring), with the residual displacement (the last value of x); None if the bearing
+    never moved (a sliding bearing that stayed stuck): there is no loop."""
     i_pos, i_neg = int(np.argmax(x)), int(np.argmin(x))
     d_pos, d_neg = float(x[i_pos]), float(x[i_neg])
     # the loop's corners: at a displacement peak a sliding bearing is stuck (v_b = 0) and its
     # force anywhere in +-mu W of the loop, so F+- are the extreme forces of the record
     f_pos, f_neg = float(np.max(force)), float(np.min(force))
     span = abs(d_pos) + abs(d_neg)
+    if span == 0.0:
+        return None
     k_eff = (abs(f_pos) + abs(f_neg)) / span
     i_peak = i_pos if abs(d_pos) >= abs(d_neg) else i_neg
     turns = _reversals(x)
@@ -51,11 +59,7 @@ def equivalent_linear(params, x, force, energy):
     start = int(before[-1]) if len(before) else 0
     end = int(after[1]) if len(after) > 1 else len(x) - 1
     e_loop = float(energy[end] - energy[start])
-    _, k_p, f_p = element(params)
-    d = span / 2.0
-    d_y = f_p / k_p if 0.0 < k_p < math.inf else 0.0  # where the yielding element yields
-    q_d = f_p  # the loop's force at x = 0 on its post-yield branches
-    e_ideal = 4.0 * q_d * max(d - d_y, 0.0)
+    ideal = effective_properties(params, span / 2.0)  # the law's loop at the same amplitude
     beta = 2.0 / math.pi * e_loop / (k_eff * span ** 2)
     return {
         "law": BEARING_LAWS[params["bearing.model"]],
@@ -65,34 +69,133 @@ def equivalent_linear(params, x, force, energy):
         "effective_period_s": 2.0 * math.pi * math.sqrt(weight(params) / GRAVITY / k_eff),
         "loop_energy_J": e_loop,
         "loop_window_s_index": [start, end],
-        "ideal_loop_energy_J": e_ideal,
         "effective_damping": beta,
-        "ideal_effective_damping": 2.0 / math.pi * e_ideal / (k_eff * span ** 2),
-        "characteristic_strength_N": q_d, "yield_displacement_m": d_y,
+        "ideal_effective_stiffness_N_m": ideal["effective_stiffness"],
+        "ideal_loop_energy_J": ideal["loop_energy"],
+        "ideal_effective_damping": ideal["hysteretic_damping"],
+        "ideal_effective_period_s": ideal["effective_period"],
+        "characteristic_strength_N": ideal["characteristic_strength"],
+        "yield_displacement_m": ideal["yield_displacement"],
         "residual_displacement_m": float(x[-1]),
         "dissipated_energy_J": float(energy[-1]),
         "definition": "ASCE 7-16 eqs. 17.8-1, 17.8-2: k_eff = (|F+| + |F-|)/(|D+| + |D-|), "
                       "beta_eff = (2/pi) E_loop/(k_eff (|D+| + |D-|)^2); E_loop the energy "
                       "dissipated by yielding/friction over the cycle containing the peak "
-                      "displacement (viscous c_b excluded)"}
+                      "displacement (viscous c_b excluded); ideal_*: the law's own equivalent "
+                      "linear bearing at D = (|D+| + |D-|)/2, secant F(D)/D and loop "
+                      "4 Q_d (D - D_y)"}
+
+
+def loop_of(params, series):
+    """equivalent_linear of a case's series (which hold NEEDED: the run always records them,
+    ``engineering.needed_outputs``), or None if the bearing never moved."""
+    return equivalent_linear(params, series["base.displacement"], series["bearing.force"],
+                             series["bearing.dissipated_energy"])
+
+
+class LinearisationError(ValueError):
+    """A nonlinear law without an elastic stiffness, and no amplitude to linearise it at."""
+
+
+@dataclass
+class Linearisation:
+    """The linear bearing (k_b of eq. 22.11) that modal analysis and the design guideline use
+    for a parameter set, and which stiffness that is."""
+    law: str
+    stiffness: float            # N/m: the k_b of eq. 22.11 the modes are computed with
+    basis: str                  # which stiffness it is, for people
+    displacement: float = None  # m: the bearing amplitude D it belongs to
+    damping: float = None       # beta_eff at D: the loop's (eq. 17.8-2) + c_b's (viscous_damping)
+    period: float = None        # s: T_eff = 2 pi sqrt(W / (g k_eff)), superstructure rigid
+    viscous_damping: float = None  # c_b's part of damping (bearings.viscous_damping)
+    held: bool = False          # a sliding bearing that never slipped: the base is held
+
+    def parameters(self, p):
+        """p with this linear bearing in place of the law (a held base: the fixed base)."""
+        if self.held:
+            return dict(p, **{"bearing.model": LINEAR, "fixed_base": True})
+        return dict(p, **{"bearing.model": LINEAR, "bearing.stiffness": self.stiffness})
+
+    def json(self):
+        return {"law": self.law, "stiffness_N_m": None if self.held else self.stiffness,
+                "basis": self.basis, "displacement_m": self.displacement,
+                "effective_damping": self.damping, "viscous_damping": self.viscous_damping,
+                "effective_period_s": self.period}
+
+
+def at_displacement(p, d=None):
+    """The Linearisation of ``isofmu modal``/``design`` for the parameter set p: the law's
+    secant k_eff = F(d)/d at a bearing amplitude d (m; ``bearings.effective_properties``).
+    Without d the linear law is k_b, the bilinear law its initial stiffness k_1 (small
+    amplitudes, below yield); a sliding law has no elastic stiffness: LinearisationError."""
+    law = BEARING_LAWS[p["bearing.model"]]
+    if p["bearing.model"] == LINEAR:
+        return Linearisation(law, p["bearing.stiffness"], "bearing.stiffness k_b (the linear "
+                             "elastomeric bearing of eq. 22.11, any amplitude)")
+    if d is None:
+        if p["bearing.model"] == BILINEAR:
+            d_y = p["bearing.yield_force"] / p["bearing.stiffness"]
+            return Linearisation(law, p["bearing.stiffness"], f"initial stiffness k_1 = "
+                                 f"bearing.stiffness (pre-yield: valid for amplitudes below the "
+                                 f"yield displacement D_y = F_y/k_1 = {d_y:.4g} m)")
+        raise LinearisationError(f"bearing.model = {p['bearing.model']} ({law}) has no elastic "
+                                 "stiffness of its own (it sticks until the friction force "
+                                 "mu W is reached, then slips): its equivalent linear stiffness k_eff = F(D)/D needs "
+                                 "the bearing displacement amplitude D")
+    e = effective_properties(p, d)
+    if not e["effective_stiffness"] > 0.0:
+        raise LinearisationError(f"bearing.model = {p['bearing.model']} ({law}) with "
+                                 f"friction coefficient {p['bearing.friction_coefficient']!r} "
+                                 "has no stiffness at any amplitude: the base is free")
+    elastic = "" if e["characteristic_strength"] == 0.0 or e["loop_energy"] > 0.0 else (
+        f"; elastic, D <= D_y = {e['yield_displacement']:.4g} m")
+    return Linearisation(law, e["effective_stiffness"],
+                         f"effective stiffness k_eff = F(D)/D, the secant of the law's loop "
+                         f"at D (ASCE 7-16 ch. 17 equivalent linear bearing{elastic})", d,
+                         e["effective_damping"], e["effective_period"], e["viscous_damping"])
+
+
+def of_run(p, series):
+    """The Linearisation of a run's modal table: for a nonlinear law the loop's k_eff at the
+    case's peak base displacement (ASCE 7-16 eq. 17.8-1, ``equivalent_linear``)."""
+    if not is_nonlinear(p):
+        return at_displacement(p)
+    entry = loop_of(p, series)
+    law = BEARING_LAWS[p["bearing.model"]]
+    if entry is None:  # never moved: still elastic (bilinear), stuck (sliding)
+        k_lin, k_p, _ = element(p)
+        if math.isinf(k_p):
+            return Linearisation(law, math.inf, "none: the bearing never slipped (rigid "
+                                 "stick), the base mat moved with the ground: fixed-base "
+                                 "modes (eq. 22.14)", held=True)
+        return Linearisation(law, k_lin + k_p, "initial stiffness: the bearing never moved "
+                             "out of its elastic range")
+    span = abs(entry["max_displacement_m"]) + abs(entry["min_displacement_m"])
+    viscous = viscous_damping(p, entry["effective_stiffness_N_m"])
+    return Linearisation(law, entry["effective_stiffness_N_m"],
+                         "effective stiffness k_eff of the run's loop at its peak base "
+                         "displacement, ASCE 7-16 eq. 17.8-1: (|F+| + |F-|)/(|D+| + |D-|), "
+                         "D = (|D+| + |D-|)/2", span / 2.0, entry["effective_damping"] + viscous,
+                         entry["effective_period_s"], viscous)
 
 
 def write(scenario, out_dir, result, summary):
-    """The equivalent linear properties of every nonlinear case into summary.json and the
-    force-displacement plot of every isolated case; nothing if the outputs are not recorded."""
-    if not all(o in scenario.outputs for o in NEEDED):
-        return []
+    """The equivalent linear properties of every nonlinear case into summary.json, and the
+    force-displacement plot of every isolated case if the scenario's outputs include NEEDED."""
     isolated = [c for c in scenario.cases if not c.params["fixed_base"]]
     for case in isolated:
         s = result.series[case.name]
         if is_nonlinear(case.params):
-            entry = equivalent_linear(case.params, s["base.displacement"], s["bearing.force"],
-                                      s["bearing.dissipated_energy"])
-            window = entry.pop("loop_window_s_index")
-            entry["loop_window_s"] = [float(result.times[i]) for i in window]
+            entry = loop_of(case.params, s)
+            if entry is None:
+                entry = {"law": BEARING_LAWS[case.params["bearing.model"]],
+                         "note": "the bearing did not move (x_b = 0 throughout): no loop"}
+            else:
+                window = entry.pop("loop_window_s_index")
+                entry["loop_window_s"] = [float(result.times[i]) for i in window]
             summary["cases"][case.name]["equivalent_linear"] = entry
-    if not isolated:
-        return []
+    if not isolated or not all(o in scenario.outputs for o in NEEDED):
+        return []  # the loops are drawn when the scenario records what they show
     return plot(scenario, out_dir, result, isolated)
 
 

@@ -255,6 +255,12 @@ def _modal(summary):
                             numeric={0, 1, 2, 3, 5, 6, 7}))
         parts.append(f'<p class="note">The effective masses sum to {_sci(number(total))} kg, '
                      "the moving masses (" + " + ".join(dofs) + ").</p>")
+        bearing = m.get("bearing") or {}
+        if bearing.get("law", "linear") != "linear":  # which k_b a nonlinear law's modes use
+            parts.append(f'<p class="note">{_e(bearing["law"])} bearing, modes with its '
+                         f'{_e(bearing["basis"])}'
+                         + (f': k_b = {_sci(number(bearing["stiffness_N_m"]))} N/m'
+                            if bearing.get("stiffness_N_m") else "") + ".</p>")
     return parts
 
 

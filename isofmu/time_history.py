@@ -125,7 +125,7 @@ def write(scenario, out_dir, result, summary):
                              for o in scenario.outputs}
         entry["fmu_running_peaks"] = {o: float(s[o][-1]) for o in PEAK_OUTPUTS}
         entry["engineering"] = engineering.quantities(times, s, case.params)
-        entry["modal"] = engineering.modal(case.params)
+        entry["modal"] = engineering.modal(case.params, s)  # nonlinear: k_eff of its loop
         columns = [times] + [s[o] for o in scenario.outputs]
         names = ["time [s]"] + [_label(o) for o in scenario.outputs]
         stems = csv_stems(scenario, case)
