@@ -18,8 +18,8 @@ def test_bearing_scenario_meets_its_bounds_and_reports_equivalent_linear_propert
     assert (tmp_path / "hysteresis.png").stat().st_size > 20_000
     assert "equivalent_linear" not in summary["cases"]["elastomeric"]
     W = 403000.0 * G
-    for case, q_d, d_y in (("lead-rubber", 0.9 * 2.196e5, 2.196e5 / 2.546e7),
-                           ("friction pendulum", 0.05 * W, 0.0)):
+    for case, q_d, d_y, k_2 in (("lead-rubber", 0.9 * 2.196e5, 2.196e5 / 2.546e7, 2.546e6),
+                                ("friction pendulum", 0.05 * W, 0.0, W / 1.5523)):
         eq = summary["cases"][case]["equivalent_linear"]
         data = np.genfromtxt(tmp_path / f"{case.replace(' ', '_')}.csv", delimiter=",",
                              names=True)
@@ -32,8 +32,11 @@ def test_bearing_scenario_meets_its_bounds_and_reports_equivalent_linear_propert
         assert math.isclose(eq["yield_displacement_m"], d_y, rel_tol=1e-9, abs_tol=1e-15)
         ideal = 4.0 * q_d * (span / 2 - d_y)  # the bilinear loop's area at D
         assert math.isclose(eq["ideal_loop_energy_J"], ideal, rel_tol=1e-9)
+        # the law's own equivalent linear bearing at D = span/2: secant k_2 + Q_d/D
+        k_law = k_2 + q_d / (span / 2)
+        assert math.isclose(eq["ideal_effective_stiffness_N_m"], k_law, rel_tol=1e-9)
         assert math.isclose(eq["ideal_effective_damping"],
-                            2 / math.pi * ideal / (k_eff * span**2), rel_tol=1e-9)
+                            2 / math.pi * ideal / (k_law * span**2), rel_tol=1e-9)
         # the cycle through the peak dissipates less than the ideal loop of its amplitude
         assert 0.2 * ideal < eq["loop_energy_J"] < 1.0001 * ideal
         assert 0.05 < eq["effective_damping"] < 0.64  # (2/pi: a rigid-plastic loop's bound)
