@@ -344,11 +344,11 @@ def _linearised(p, displacement):
                             else f"--displacement {displacement:g}: {err}")
     if lin.displacement is None:
         print(f"note: {lin.law} bearing without --displacement: k_b = {lin.stiffness:.6g} N/m, "
-              f"its {lin.basis}; give --displacement D (m) for the equivalent linear bearing "
+              f"{lin.basis}; give --displacement D (m) for the equivalent linear bearing "
               "at an amplitude D")
     else:
         print(f"{lin.law} bearing linearised at D = {lin.displacement:g} m: k_b = "
-              f"{lin.stiffness:.6g} N/m, its {lin.basis}; beta_eff = "
+              f"{lin.stiffness:.6g} N/m, {lin.basis}; beta_eff = "
               f"{lin.damping:.4f} (loop {lin.damping - lin.viscous_damping:.4f} + viscous c_b "
               f"{lin.viscous_damping:.4f}), T_eff = {lin.period:.4f} s (2 pi sqrt(W/(g k_eff)), "
               "rigid superstructure); the modes below use k_b = k_eff")

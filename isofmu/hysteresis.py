@@ -130,12 +130,12 @@ def at_displacement(p, d=None):
     amplitudes, below yield); a sliding law has no elastic stiffness: LinearisationError."""
     law = BEARING_LAWS[p["bearing.model"]]
     if p["bearing.model"] == LINEAR:
-        return Linearisation(law, p["bearing.stiffness"], "bearing.stiffness k_b (the linear "
-                             "elastomeric bearing of eq. 22.11, any amplitude)")
+        return Linearisation(law, p["bearing.stiffness"], "the bearing.stiffness k_b of the "
+                             "linear elastomeric bearing of eq. 22.11 (any amplitude)")
     if d is None:
         if p["bearing.model"] == BILINEAR:
             d_y = p["bearing.yield_force"] / p["bearing.stiffness"]
-            return Linearisation(law, p["bearing.stiffness"], f"initial stiffness k_1 = "
+            return Linearisation(law, p["bearing.stiffness"], f"the initial stiffness k_1 = "
                                  f"bearing.stiffness (pre-yield: valid for amplitudes below the "
                                  f"yield displacement D_y = F_y/k_1 = {d_y:.4g} m)")
         raise LinearisationError(f"bearing.model = {p['bearing.model']} ({law}) has no elastic "
@@ -150,7 +150,7 @@ def at_displacement(p, d=None):
     elastic = "" if e["characteristic_strength"] == 0.0 or e["loop_energy"] > 0.0 else (
         f"; elastic, D <= D_y = {e['yield_displacement']:.4g} m")
     return Linearisation(law, e["effective_stiffness"],
-                         f"effective stiffness k_eff = F(D)/D, the secant of the law's loop "
+                         f"the effective stiffness k_eff = F(D)/D, the secant of the law's loop "
                          f"at D (ASCE 7-16 ch. 17 equivalent linear bearing{elastic})", d,
                          e["effective_damping"], e["effective_period"], e["viscous_damping"])
 
@@ -165,15 +165,15 @@ def of_run(p, series):
     if entry is None:  # never moved: still elastic (bilinear), stuck (sliding)
         k_lin, k_p, _ = element(p)
         if math.isinf(k_p):
-            return Linearisation(law, math.inf, "none: the bearing never slipped (rigid "
-                                 "stick), the base mat moved with the ground: fixed-base "
-                                 "modes (eq. 22.14)", held=True)
-        return Linearisation(law, k_lin + k_p, "initial stiffness: the bearing never moved "
-                             "out of its elastic range")
+            return Linearisation(law, math.inf, "no bearing stiffness: the bearing never "
+                                 "slipped (rigid stick) and the base mat moved with the "
+                                 "ground, so the modes are the fixed base's (eq. 22.14)", held=True)
+        return Linearisation(law, k_lin + k_p, "the initial stiffness: the bearing never "
+                             "left its elastic range")
     span = abs(entry["max_displacement_m"]) + abs(entry["min_displacement_m"])
     viscous = viscous_damping(p, entry["effective_stiffness_N_m"])
     return Linearisation(law, entry["effective_stiffness_N_m"],
-                         "effective stiffness k_eff of the run's loop at its peak base "
+                         "the effective stiffness k_eff of the run's loop at its peak base "
                          "displacement, ASCE 7-16 eq. 17.8-1: (|F+| + |F-|)/(|D+| + |D-|), "
                          "D = (|D+| + |D-|)/2", span / 2.0, entry["effective_damping"] + viscous,
                          entry["effective_period_s"], viscous)

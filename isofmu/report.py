@@ -237,7 +237,8 @@ def _modal(summary):
     parts = ["<h2>Modes (eq. 22.12)</h2>"]
     for cname, c in summary["cases"].items():
         m = modal_of(c)
-        fixed = bool(c["parameters"]["fixed_base"])
+        # (a sliding bearing that never slipped held its base: fixed-base modes, 2 of them)
+        fixed = bool(c["parameters"]["fixed_base"]) or len(m["frequencies_rad_s"]) == 2
         dofs = ["equipment", "structure"] + ([] if fixed else ["base"])
         total = sum(m["effective_mass_kg"])
         rows = []
@@ -257,8 +258,8 @@ def _modal(summary):
                      "the moving masses (" + " + ".join(dofs) + ").</p>")
         bearing = m.get("bearing") or {}
         if bearing.get("law", "linear") != "linear":  # which k_b a nonlinear law's modes use
-            parts.append(f'<p class="note">{_e(bearing["law"])} bearing, modes with its '
-                         f'{_e(bearing["basis"])}'
+            parts.append(f'<p class="note">The {_e(bearing["law"])} bearing is nonlinear; '
+                         f'these modes use {_e(bearing["basis"])}'
                          + (f': k_b = {_sci(number(bearing["stiffness_N_m"]))} N/m'
                             if bearing.get("stiffness_N_m") else "") + ".</p>")
     return parts

@@ -242,7 +242,7 @@ def test_a_bilinear_bearing_without_a_displacement_uses_its_initial_stiffness(ca
     assert cli.main(["modal", *law_args(LEAD_RUBBER)]) == 0
     out = capsys.readouterr().out
     assert out.startswith("note: bilinear bearing without --displacement: k_b = 2.546e+07 N/m")
-    assert "initial stiffness k_1" in out and "D_y = F_y/k_1 = 0.008625 m" in out
+    assert "the initial stiffness k_1" in out and "D_y = F_y/k_1 = 0.008625 m" in out
     for (w, _), ref in zip(modal_rows(out), eigen_frequencies(2.546e7)):
         assert w == pytest.approx(ref, abs=5e-5)
     # the linear bearing takes a displacement and says it does not need one
@@ -335,7 +335,8 @@ def test_a_runs_modal_table_uses_the_loops_effective_stiffness(tmp_path):
     assert elastomeric["bearing"]["stiffness_N_m"] == 2.546e6
     assert np.allclose(elastomeric["frequencies_rad_s"], eigen_frequencies(2.546e6), rtol=1e-9)
     report = (out / "report.html").read_text()
-    assert "bilinear bearing, modes with its effective stiffness k_eff of the run" in report
+    assert ("The bilinear bearing is nonlinear; these modes use the effective stiffness k_eff "
+            "of the run") in report
 
 
 def test_a_run_linearises_without_the_loop_outputs_and_a_stuck_slider_is_a_fixed_base(tmp_path):
@@ -363,3 +364,6 @@ def test_a_run_linearises_without_the_loop_outputs_and_a_stuck_slider_is_a_fixed
                        np.sqrt(eigh(K, M, eigvals_only=True)), rtol=1e-9)
     assert "never slipped" in stuck["modal"]["bearing"]["basis"]
     assert stuck["modal"]["bearing"]["stiffness_N_m"] is None
+    report = (out / "report.html").read_text()
+    assert "<h3>stuck: fixed base, 2 modes</h3>" in report
+    assert "these modes use no bearing stiffness: the bearing never slipped" in report
