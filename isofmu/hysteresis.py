@@ -140,8 +140,9 @@ def at_displacement(p, d=None):
                                  f"yield displacement D_y = F_y/k_1 = {d_y:.4g} m)")
         raise LinearisationError(f"bearing.model = {p['bearing.model']} ({law}) has no elastic "
                                  "stiffness of its own (it sticks until the friction force "
-                                 "mu W is reached, then slips): its equivalent linear stiffness k_eff = F(D)/D needs "
-                                 "the bearing displacement amplitude D")
+                                 "mu W is reached, then slips): its equivalent linear "
+                                 "stiffness k_eff = F(D)/D needs the bearing displacement "
+                                 "amplitude D")
     e = effective_properties(p, d)
     if not e["effective_stiffness"] > 0.0:
         raise LinearisationError(f"bearing.model = {p['bearing.model']} ({law}) with "
