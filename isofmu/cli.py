@@ -343,9 +343,10 @@ def _linearised(p, displacement):
         return None, _error(f"--displacement D (m) is needed: {err}" if displacement is None
                             else f"--displacement {displacement:g}: {err}")
     if lin.displacement is None:
+        from .fmu.structure_interface import BILINEAR
         print(f"note: {lin.law} bearing without --displacement: k_b = {lin.stiffness:.6g} N/m, "
-              f"{lin.basis}; give --displacement D (m) for the equivalent linear bearing "
-              "at an amplitude D")
+              f"{lin.basis}" + ("; give --displacement D (m) for the equivalent linear bearing "
+                                "at an amplitude D" if p["bearing.model"] == BILINEAR else ""))
     else:
         print(f"{lin.law} bearing linearised at D = {lin.displacement:g} m: k_b = "
               f"{lin.stiffness:.6g} N/m, {lin.basis}; beta_eff = "

@@ -25,7 +25,7 @@ import numpy as np
 
 from .fmu.bearings import (GRAVITY, effective_properties, element, is_nonlinear,
                            viscous_damping, weight)
-from .fmu.structure_interface import BEARING_LAWS, BILINEAR, LINEAR
+from .fmu.structure_interface import BEARING_LAWS, BILINEAR, BOUC_WEN, LINEAR
 
 #: the outputs the loops are drawn from; a scenario lists them in [simulation] outputs
 NEEDED = ("base.displacement", "bearing.force", "bearing.dissipated_energy")
@@ -59,7 +59,12 @@ def equivalent_linear(params, x, force, energy):
     start = int(before[-1]) if len(before) else 0
     end = int(after[1]) if len(after) > 1 else len(x) - 1
     e_loop = float(energy[end] - energy[start])
-    ideal = effective_properties(params, span / 2.0)  # the law's loop at the same amplitude
+    try:  # the law's own loop at the same amplitude
+        ideal = effective_properties(params, span / 2.0)
+    except NotImplementedError:  # (Bouc-Wen: no closed form)
+        ideal = dict.fromkeys(("effective_stiffness", "loop_energy", "hysteretic_damping",
+                               "effective_period", "characteristic_strength",
+                               "yield_displacement"))
     beta = 2.0 / math.pi * e_loop / (k_eff * span ** 2)
     return {
         "law": BEARING_LAWS[params["bearing.model"]],
@@ -126,18 +131,28 @@ class Linearisation:
 def at_displacement(p, d=None):
     """The Linearisation of ``isofmu modal``/``design`` for the parameter set p: the law's
     secant k_eff = F(d)/d at a bearing amplitude d (m; ``bearings.effective_properties``).
-    Without d the linear law is k_b, the bilinear law its initial stiffness k_1 (small
-    amplitudes, below yield); a sliding law has no elastic stiffness: LinearisationError."""
+    Without d the linear law is k_b, the bilinear and Bouc-Wen laws their initial stiffness
+    (small amplitudes, below yield); a sliding law has no elastic stiffness, and Bouc-Wen's
+    cycle at d is not implemented: LinearisationError."""
     law = BEARING_LAWS[p["bearing.model"]]
     if p["bearing.model"] == LINEAR:
         return Linearisation(law, p["bearing.stiffness"], "the bearing.stiffness k_b of the "
                              "linear elastomeric bearing of eq. 22.11 (any amplitude)")
     if d is None:
-        if p["bearing.model"] == BILINEAR:
+        if p["bearing.model"] in (BILINEAR, BOUC_WEN):  # their initial tangent k_lin + k_p
+            k_lin, k_p, _ = element(p)
             d_y = p["bearing.yield_force"] / p["bearing.stiffness"]
-            return Linearisation(law, p["bearing.stiffness"], f"the initial stiffness k_1 = "
-                                 f"bearing.stiffness (pre-yield: valid for amplitudes below the "
-                                 f"yield displacement D_y = F_y/k_1 = {d_y:.4g} m)")
+            which = ("k_1 = bearing.stiffness" if p["bearing.model"] == BILINEAR else
+                     "alpha k_1 + (1 - alpha) A k_1, the tangent at z = 0")
+            return Linearisation(law, k_lin + k_p, f"the initial stiffness {which} (pre-yield: "
+                                 f"valid for amplitudes below the yield displacement D_y = "
+                                 f"F_y/k_1 = {d_y:.4g} m)")
+    if p["bearing.model"] == BOUC_WEN:
+        raise LinearisationError("bearing.model = 5 (Bouc-Wen): its equivalent linear bearing "
+                                 "at an amplitude D is not implemented (only from a run's loop: "
+                                 "isofmu run writes its k_eff into summary.json); leave out the "
+                                 "displacement for its initial stiffness")
+    if d is None:
         raise LinearisationError(f"bearing.model = {p['bearing.model']} ({law}) has no elastic "
                                  "stiffness of its own (it sticks until the friction force "
                                  "mu W is reached, then slips): its equivalent linear "

@@ -252,6 +252,26 @@ def test_a_bilinear_bearing_without_a_displacement_uses_its_initial_stiffness(ca
     assert modal_rows(out)[0][0] == pytest.approx(eigen_frequencies(2.546e6)[0], abs=5e-5)
 
 
+def test_bouc_wen_has_its_initial_tangent_and_no_amplitude_route(capsys):
+    """Bouc-Wen (law 5) is smooth, not an EPP element: without a displacement its initial
+    tangent alpha k_1 + (1 - alpha) A k_1 (dF/dx at z = 0); its cycle at an amplitude is not
+    implemented, said in one line (exit 2), not answered with its bilinear envelope."""
+    law = dict(LEAD_RUBBER, **{"bearing.model": 5, "bearing.bouc_wen_a": 0.8})
+    assert cli.main(["modal", *law_args(law)]) == 0
+    out = capsys.readouterr().out
+    k_0 = 0.1 * 2.546e7 + 0.9 * 0.8 * 2.546e7
+    assert out.startswith(f"note: Bouc-Wen bearing without --displacement: k_b = {k_0:.6g} N/m")
+    assert "--displacement D" not in out
+    for (w, _), ref in zip(modal_rows(out), eigen_frequencies(k_0)):
+        assert w == pytest.approx(ref, abs=5e-5)
+    assert cli.main(["design", *law_args(law), "--displacement", "0.1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Bouc-Wen): its equivalent linear bearing at an amplitude D " \
+        "is not implemented" in err
+    with pytest.raises(NotImplementedError):
+        effective_properties(params(**law), 0.1)
+
+
 def test_a_scenario_case_takes_the_displacement(capsys):
     from helpers import SCENARIOS
     scenario = str(SCENARIOS / "elcentro_bearings.toml")
@@ -341,11 +361,13 @@ def test_a_runs_modal_table_uses_the_loops_effective_stiffness(tmp_path):
 
 def test_a_run_linearises_without_the_loop_outputs_and_a_stuck_slider_is_a_fixed_base(tmp_path):
     """The equivalent linear bearing does not depend on the scenario listing the loop's
-    outputs (no hysteresis plot then); a friction pendulum that never slips (mu g above the
+    outputs (no hysteresis plot then), for Bouc-Wen too; a friction pendulum that never slips (mu g above the
     PGA) has no loop: its modes are the fixed base's (eq. 22.14), and the run does not fail."""
     text = RUN.format(stop=2.0, outputs='["structure.acceleration"]')
     text += '[[case]]\nname = "pendulum"\n' + "".join(
         f'"{k}" = {v}\n' for k, v in PENDULUM.items())
+    text += '[[case]]\nname = "bouc-wen"\n' + "".join(
+        f'"{k}" = {v}\n' for k, v in dict(LEAD_RUBBER, **{"bearing.model": 5}).items())
     text += '[[case]]\nname = "stuck"\n' + "".join(
         f'"{k}" = {v}\n' for k, v in dict(PENDULUM, **{"bearing.friction_coefficient": 1.0})
         .items())
@@ -356,6 +378,12 @@ def test_a_run_linearises_without_the_loop_outputs_and_a_stuck_slider_is_a_fixed
     pendulum = summary["cases"]["pendulum"]
     k_eff = pendulum["equivalent_linear"]["effective_stiffness_N_m"]
     assert np.allclose(pendulum["modal"]["frequencies_rad_s"], eigen_frequencies(k_eff),
+                       rtol=1e-9)
+    # Bouc-Wen: the loop's k_eff too, and no closed-form ideal bearing beside it
+    bouc_wen = summary["cases"]["bouc-wen"]
+    k_eff = bouc_wen["equivalent_linear"]["effective_stiffness_N_m"]
+    assert bouc_wen["equivalent_linear"]["ideal_effective_stiffness_N_m"] is None
+    assert np.allclose(bouc_wen["modal"]["frequencies_rad_s"], eigen_frequencies(k_eff),
                        rtol=1e-9)
     stuck = summary["cases"]["stuck"]
     assert "did not move" in stuck["equivalent_linear"]["note"]
