@@ -358,6 +358,18 @@ def test_isolated_period_needs_an_isolated_case(tmp_path, fmu_path, capsys):
     assert err.count("\n") == 1 and "needs an isolated case" in err
 
 
+def test_isolated_period_of_a_nonlinear_bearing_is_refused(tmp_path, fmu_path, capsys):
+    """Eq. 22.12's period is the linear bearing's: a friction pendulum has none to scale to."""
+    two_records(tmp_path)
+    p = tmp_path / "bad.toml"
+    p.write_text(suite_text(["suite/*.csv"], cases='[[case]]\nname = "fp"\n"bearing.model" = 4\n',
+                            scaling='scale_to_sa = { period = "isolated", value = 1.0 }'))
+    assert isofmu_run(p, "--quiet", "--out", tmp_path / "o", "--fmu", fmu_path) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "bearing.model = 4 (friction pendulum)" in err, err
+    assert "give the period in s" in err
+
+
 @pytest.mark.parametrize("simulation,message", [
     ("stop_time = 30.0", "past the end of the ground motion kt_01.csv (10 s)"),
     ("step = 0.015", "the ground motion elcentro.csv is sampled at dt = 0.02 s"),
