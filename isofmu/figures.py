@@ -70,13 +70,17 @@ def plain(text):
     return str(text).replace("$", r"\$")
 
 
-def _suptitle(fig, title, description):
-    """The figure's title and the scenario's description, wrapped to the figure's width (about
-    14 characters per inch at this size) rather than cut at its edges."""
+def wrapped(fig, text):
+    """text's lines wrapped to the figure's width (about 14 characters per inch at the title
+    size) rather than cut at its edges."""
     import textwrap
     width = max(40, int(fig.get_figwidth() * 14))
-    text = f"{title}\n{plain(description)}" if description else title
-    fig.suptitle("\n".join(textwrap.fill(line, width) for line in text.split("\n")), fontsize=10)
+    return "\n".join(textwrap.fill(line, width) for line in text.split("\n"))
+
+
+def _suptitle(fig, title, description):
+    fig.suptitle(wrapped(fig, f"{title}\n{plain(description)}" if description else title),
+                 fontsize=10)
 
 
 def _symmetric(axes, values):

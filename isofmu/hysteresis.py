@@ -227,8 +227,8 @@ def plot(scenario, out_dir, result, cases):
         ax.plot(s["base.displacement"], s["bearing.force"] / 1e3, lw=0.8,
                 ls=styles[i % len(styles)],
                 label=case.name if law in case.name else f"{case.name} ({law})")
-    ax.set_title(f"{figures.plain(scenario.description or scenario.name)}\n"
-                 "Bearing force vs base displacement (hysteresis loops)")
+    ax.set_title(figures.wrapped(fig, f"{figures.plain(scenario.description or scenario.name)}\n"
+                                      "Bearing force vs base displacement (hysteresis loops)"))
     ax.set_xlabel("Base-mat displacement relative to the ground x_b [m]")
     ax.set_ylabel("Bearing force F_b [kN]")
     ax.legend(loc="upper left", framealpha=0.9)
