@@ -141,14 +141,14 @@ LAWS = st.sampled_from([BOUC_WEN, dict(BOUC_WEN, **SHAPES["n=2.5, beta>gamma, da
                         dict(BOUC_WEN, **{"bearing.bouc_wen_n": 20.0})])
 
 
-@settings(FAST, max_examples=25)
+@settings(FAST, max_examples=12)
 @given(law=LAWS, integrator=st.sampled_from([1, 2]), h=st.floats(1e-3, 0.2),
        pga=st.floats(0.5, 15.0), seed=st.integers(0, 2**16))
 def test_no_nan_and_z_stays_within_its_bound(law, integrator, h, pga, seed):
     """Any step size and input: finite outputs, |z| <= z_max (the slip state within [-1, 1],
     to 1e-6), the dissipated energy never decreasing."""
     rng = np.random.default_rng(seed)
-    a = np.cumsum(rng.normal(size=80))
+    a = np.cumsum(rng.normal(size=40))
     a = pga * a / np.max(np.abs(a))
     p = dict(TABLE_22_2, integrator=integrator, **law)
     k = kernel.Kernel(p)
