@@ -158,6 +158,36 @@ def _write(buf, off, z, values):
     return True
 
 
+def _outputs_of(p, k_lin):
+    """What every nonlinear stepper needs to write its outputs: the rows of the accelerations
+    of equipment and structure and of the base shear (none involves the bearing), k_s, c_s,
+    m_b."""
+    rows, _ = output_rows(dict(p, **{"bearing.stiffness": k_lin, "fixed_base": False}))
+    return rows[0], rows[1], rows[3], p["structure.stiffness"], p["structure.damping"], \
+        p["base.mass"]
+
+
+def _track(out, z, f_b, peaks):
+    """The accelerations (e, s, b) at state z with bearing force f_b, and the running peaks
+    (in _PEAKS' order) updated with them."""
+    acc_e, acc_s, _, k_s, c_s, m_b = out
+    ae = sum(x * y for x, y in zip(acc_e, z))
+    as_ = sum(x * y for x, y in zip(acc_s, z))
+    ab = -(k_s * (z[_XB] - z[1]) + c_s * (z[_VB] - z[4]) + f_b) / m_b
+    pe, ps, pb, pd, pr, pm = peaks
+    return (ae, as_, ab), (max(pe, abs(ae)), max(ps, abs(as_)), max(pb, abs(ab)),
+                           max(pd, abs(z[_XB])), max(pr, abs(z[1] - z[_XB])),
+                           max(pm, abs(z[0] - z[1])))
+
+
+def _finish(buf, off, out, z, acc, f_b, peaks, x_p, state, energy):
+    """Write the step's outputs (the linear stepper's contract: True, or False and nothing
+    written)."""
+    shear = sum(x * y for x, y in zip(out[2], z))
+    return _write(buf, off, z, acc + (shear, f_b, z[1] - z[_XB], z[0] - z[1]) + peaks
+                  + (x_p, state, energy))
+
+
 # ----------------------------------------------------------------------------------------------
 # Small helpers on lists
 # ----------------------------------------------------------------------------------------------
@@ -338,9 +368,8 @@ def exact_stepper(p, h):
     for stick, a in mat.aug.items():
         e = expm([[x * hs for x in row] for row in a])
         maps[stick] = [row for row in e[:6]]
-    rows_out, _ = output_rows(dict(p, **{"bearing.stiffness": mat.k_lin}))
-    acc_e, acc_s, shear_row = rows_out[0], rows_out[1], rows_out[3]
-    k_lin, c_b, m_b, k_s, c_s = mat.k_lin, mat.c_b, mat.m_b, mat.k_s, mat.c_s
+    out = _outputs_of(p, mat.k_lin)
+    k_lin, c_b = mat.k_lin, mat.c_b
     f_p, free, tol = mat.f_p, mat.free, _EVENT_TOL * h
     ev = {m: (mat.events(m), mat.offset(m)) for m in (-1, 0, 1)}
 
@@ -383,7 +412,7 @@ def exact_stepper(p, h):
 
     def step(buf, off, ag, r):
         z = buf[off:off + 6]
-        pe, ps, pb, pd, pr, pm = (buf[off + i] for i in _PEAKS)
+        peaks = tuple(buf[off + i] for i in _PEAKS)
         x_p, energy = buf[off + _I_XP], buf[off + _I_ENERGY]
         m = buf[off + _I_MODE]
         mode = 1 if m > 0.5 else (-1 if m < -0.5 else 0)
@@ -403,15 +432,8 @@ def exact_stepper(p, h):
             a = ag + r * tau
             w = list(z) + [a, r, mat.constant(mode, x_p)]
             f_b = k_lin * z[_XB] + c_b * z[_VB] + mat.epp_force(mode, w, x_p)
-            ae = sum(x * y for x, y in zip(acc_e, z))
-            as_ = sum(x * y for x, y in zip(acc_s, z))
-            ab = -(k_s * (z[_XB] - z[1]) + c_s * (z[_VB] - z[4]) + f_b) / m_b
-            pe, ps, pb = max(pe, abs(ae)), max(ps, abs(as_)), max(pb, abs(ab))
-            pd = max(pd, abs(z[_XB]))
-            pr, pm = max(pr, abs(z[1] - z[_XB])), max(pm, abs(z[0] - z[1]))
-        shear = sum(x * y for x, y in zip(shear_row, z))
-        return _write(buf, off, z, (ae, as_, ab, shear, f_b, z[1] - z[_XB], z[0] - z[1],
-                                    pe, ps, pb, pd, pr, pm, x_p, mode, energy))
+            acc, peaks = _track(out, z, f_b, peaks)
+        return _finish(buf, off, out, z, acc, f_b, peaks, x_p, mode, energy)
 
     return step
 
@@ -473,20 +495,19 @@ def newmark_stepper(p, h):
         k_lin, update, commit = _epp_material(p)
     q = dict(p, **{"bearing.stiffness": k_lin, "fixed_base": False})
     m, k, c = matrices(q)
-    rows_out, _ = output_rows(q)
-    acc_e, acc_s, shear_row = rows_out[0], rows_out[1], rows_out[3]
+    out = _outputs_of(p, k_lin)
     g, be = p["newmark_gamma"], p["newmark_beta"]
     n = p["substeps"]
     hs = h / n
     c0, c1 = 1.0 / (be * hs * hs), g / (be * hs)
     keff = [[(m[i] if i == j else 0.0) * c0 + c[i][j] * c1 + k[i][j] for j in range(3)]
             for i in range(3)]
-    k_s, c_s, m_b, c_b = p["structure.stiffness"], p["structure.damping"], m[2], p["bearing.damping"]
+    c_b = p["bearing.damping"]
     ends = tuple(h * (j + 1) / n for j in range(n - 1)) + (h,)
 
     def step(buf, off, ag, r):
         x, v = buf[off:off + 3], buf[off + 3:off + 6]
-        pe, ps, pb, pd, pr, pm = (buf[off + i] for i in _PEAKS)
+        peaks = tuple(buf[off + i] for i in _PEAKS)
         x_p, energy = buf[off + _I_XP], buf[off + _I_ENERGY]
         mode = 0
         start = 0.0
@@ -520,15 +541,8 @@ def newmark_stepper(p, h):
             start = tau
             z = x + v
             f_b = k_lin * x[2] + c_b * v[2] + f
-            ae = sum(cc * y for cc, y in zip(acc_e, z))
-            as_ = sum(cc * y for cc, y in zip(acc_s, z))
-            ab = -(k_s * (x[2] - x[1]) + c_s * (v[2] - v[1]) + f_b) / m_b
-            pe, ps, pb = max(pe, abs(ae)), max(ps, abs(as_)), max(pb, abs(ab))
-            pd = max(pd, abs(x[2]))
-            pr, pm = max(pr, abs(x[1] - x[2])), max(pm, abs(x[0] - x[1]))
-        shear = sum(cc * y for cc, y in zip(shear_row, z))
-        return _write(buf, off, z, (ae, as_, ab, shear, f_b, z[1] - z[_XB], z[0] - z[1],
-                                    pe, ps, pb, pd, pr, pm, x_p, mode, energy))
+            acc, peaks = _track(out, z, f_b, peaks)
+        return _finish(buf, off, out, z, acc, f_b, peaks, x_p, mode, energy)
 
     return step
 
@@ -630,10 +644,8 @@ def bouc_wen_stepper(p, h):
     if per * p["substeps"] > MAX_SUBSTEPS:
         raise ValueError(f"it needs more than {MAX_SUBSTEPS} event-detection substeps")
     n = p["substeps"] * per
-    rows_out, _ = output_rows(q)
-    acc_e, acc_s, shear_row = rows_out[0], rows_out[1], rows_out[3]
+    out = _outputs_of(p, bw.k_lin)
     k_lin, k_h, c_b, a_bw = bw.k_lin, bw.k_h, p["bearing.damping"], bw.a
-    k_s, c_s, m_b = p["structure.stiffness"], p["structure.damping"], m[2]
     split = bw.SPLIT * bw.z_max
     #: z' = v_b Phi(z) is stiff near the bound: |dz'/dz| reaches n |v_b| A / z_max there
     stiff = bw.RATE * bw.z_max / (bw.n * bw.a)
@@ -666,7 +678,7 @@ def bouc_wen_stepper(p, h):
     tracked = frozenset(j for j in range(n) if (j + 1) % per == 0)
 
     def step(buf, off, ag, r):
-        pe, ps, pb, pd, pr, pm = (buf[off + i] for i in _PEAKS)
+        peaks = tuple(buf[off + i] for i in _PEAKS)
         y = buf[off:off + 6] + [buf[off + _XB] - buf[off + _I_XP], buf[off + _I_ENERGY]]
         start = 0.0
         for j, tau in enumerate(ends):
@@ -674,19 +686,10 @@ def bouc_wen_stepper(p, h):
             start = tau
             if j not in tracked:
                 continue
-            z = y[:6]
-            f_b = k_lin * z[_XB] + c_b * z[_VB] + k_h * y[6]
-            ae = sum(x * w for x, w in zip(acc_e, z))
-            as_ = sum(x * w for x, w in zip(acc_s, z))
-            ab = -(k_s * (z[_XB] - z[1]) + c_s * (z[_VB] - z[4]) + f_b) / m_b
-            pe, ps, pb = max(pe, abs(ae)), max(ps, abs(as_)), max(pb, abs(ab))
-            pd = max(pd, abs(z[_XB]))
-            pr, pm = max(pr, abs(z[1] - z[_XB])), max(pm, abs(z[0] - z[1]))
+            f_b = k_lin * y[_XB] + c_b * y[_VB] + k_h * y[6]
+            acc, peaks = _track(out, y, f_b, peaks)
         z = y[:6]
-        shear = sum(x * w for x, w in zip(shear_row, z))
-        return _write(buf, off, z, (ae, as_, ab, shear, f_b, z[1] - z[_XB], z[0] - z[1],
-                                    pe, ps, pb, pd, pr, pm, z[_XB] - y[6], y[6] / bw.z_max,
-                                    y[7]))
+        return _finish(buf, off, out, z, acc, f_b, peaks, z[_XB] - y[6], y[6] / bw.z_max, y[7])
 
     return step
 

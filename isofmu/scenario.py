@@ -548,11 +548,12 @@ def _sa_target(chk, spec, where, cases):
                             "(fixed_base = false); give the period in s")
         case = isolated[0]
         law = case.params["bearing.model"]
-        if law != interface.LINEAR:  # eq. 22.12 is the linear bearing's: a hysteretic one has no period
+        if law != interface.LINEAR:  # eq. 22.12 is the linear bearing's period only
             raise chk.error(f"{where} period = 'isolated'", f"is eq. 22.12's period of the "
                             f"linear bearing, but case \"{case.name}\" has bearing.model = "
-                            f"{law} ({interface.BEARING_LAWS.get(law, '?')}); give the period in s (e.g. "
-                            "its effective period T_eff from isofmu modal --displacement D)")
+                            f"{law} ({interface.BEARING_LAWS.get(law, '?')}); give the period "
+                            "in s (e.g. its effective period T_eff from isofmu modal "
+                            "--displacement D)")
         w1 = kernel.calculated_parameters(case.params)[0]
         out.update(period_of=f'case "{case.name}": 2 pi / natural_frequency[1] '
                    f'({w1:.6g} rad/s, eq. 22.12)')

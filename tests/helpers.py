@@ -66,6 +66,23 @@ def steps(r, accel, t0=0.0, h=0.02):
     return outputs(r)
 
 
+def run_kernel(params, samples, dt, m=1):
+    """The kernel's stepper over the record (linear between samples) at step dt/m: every
+    output at t = 0, h, 2h, ... (h = dt/m), one row each."""
+    from isofmu.fmu import kernel
+    k = kernel.Kernel(params)
+    h = dt / m
+    assert k.select(h) is None
+    buf = [0.0] * len(OUTPUT_NAMES)
+    rows = [list(buf)]
+    for i in range(len(samples) - 1):
+        slope = (samples[i + 1] - samples[i]) / dt
+        for j in range(m):
+            assert k.step(buf, 0, samples[i] + slope * j * h, slope)
+            rows.append(list(buf))
+    return np.array(rows)
+
+
 def logged(r, *words):
     """Whether one log message of the instance holds every one of words."""
     return any(all(w in m for w in words) for _, _, m in r.messages)

@@ -462,10 +462,31 @@ static int write_outputs(double *out, const double *z, const double *values) {
     return 0;
 }
 
+/* the accelerations (e, s, b) at state z with bearing force f_b into v[0 .. 2] and the running
+ * peaks v[7 .. 12] updated with them (bearings.py's _track) */
+static void track(const Bearing *b, const double *z, double f_b, double *v) {
+    double *peak = v + FIRST_WRITTEN_PEAK, now[6];
+    int j;
+    v[0] = dot(6, b->acc_e, z);
+    v[1] = dot(6, b->acc_s, z);
+    v[2] = -(b->k_s * (z[XB] - z[1]) + b->c_s * (z[VB] - z[4]) + f_b) / b->m_b;
+    now[0] = fabs(v[0]); now[1] = fabs(v[1]); now[2] = fabs(v[2]); now[3] = fabs(z[XB]);
+    now[4] = fabs(z[1] - z[XB]); now[5] = fabs(z[0] - z[1]);
+    for (j = 0; j < 6; j++) if (now[j] > peak[j]) peak[j] = now[j];
+}
+
+/* the step's other outputs and the write (bearings.py's _finish): 0, or 1 if not finite */
+static int finish(const Bearing *b, double *out, const double *z, double *v, double f_b,
+                  double x_p, double state, double energy) {
+    v[3] = dot(6, b->shear, z); v[4] = f_b; v[5] = z[1] - z[XB]; v[6] = z[0] - z[1];
+    v[13] = x_p; v[14] = state; v[15] = energy;
+    return write_outputs(out, z, v);
+}
+
 static int exact_step(const Bearing *b, const BearingMap *mp, double h, double *out, double ag,
                       double r) {
     double z[6], v[N_WRITTEN], start = 0.0, x_p = out[XP], energy = out[ENERGY], m = out[MODE];
-    double tol = EVENT_TOL * h, ae = 0.0, as = 0.0, ab = 0.0, f_b = 0.0, *peak = v + 7;
+    double tol = EVENT_TOL * h, f_b = 0.0, *peak = v + FIRST_WRITTEN_PEAK;
     int mode = m > 0.5 ? 1 : (m < -0.5 ? -1 : 0), j;
     memcpy(z, out, sizeof z);
     for (j = 0; j < 6; j++) peak[j] = out[WRITTEN[FIRST_WRITTEN_PEAK + j] - VR_FIRST_OUTPUT];
@@ -481,20 +502,9 @@ static int exact_step(const Bearing *b, const BearingMap *mp, double h, double *
         memcpy(w, z, sizeof z);
         w[6] = a; w[7] = r; w[8] = constant(b, mode, x_p);
         f_b = b->k_lin * z[XB] + b->c_b * z[VB] + epp_force(b, mode, w, x_p);
-        ae = dot(6, b->acc_e, z);
-        as = dot(6, b->acc_s, z);
-        ab = -(b->k_s * (z[XB] - z[1]) + b->c_s * (z[VB] - z[4]) + f_b) / b->m_b;
-        if (fabs(ae) > peak[0]) peak[0] = fabs(ae);
-        if (fabs(as) > peak[1]) peak[1] = fabs(as);
-        if (fabs(ab) > peak[2]) peak[2] = fabs(ab);
-        if (fabs(z[XB]) > peak[3]) peak[3] = fabs(z[XB]);
-        if (fabs(z[1] - z[XB]) > peak[4]) peak[4] = fabs(z[1] - z[XB]);
-        if (fabs(z[0] - z[1]) > peak[5]) peak[5] = fabs(z[0] - z[1]);
+        track(b, z, f_b, v);
     }
-    v[0] = ae; v[1] = as; v[2] = ab; v[3] = dot(6, b->shear, z); v[4] = f_b;
-    v[5] = z[1] - z[XB]; v[6] = z[0] - z[1];
-    v[13] = x_p; v[14] = mode; v[15] = energy;
-    return write_outputs(out, z, v);
+    return finish(b, out, z, v, f_b, x_p, mode, energy);
 }
 
 /* -- Bouc-Wen -------------------------------------------------------------------------------- */
@@ -552,8 +562,7 @@ static void bw_advance(const Bearing *b, const double *y, double a0, double r, d
 
 static int bw_exact_step(const Bearing *b, const BearingMap *mp, double h, double *out,
                          double ag, double r) {
-    double y[8], v[N_WRITTEN], *peak = v + 7, start = 0.0, ae = 0.0, as = 0.0, ab = 0.0;
-    double f_b = 0.0;
+    double y[8], v[N_WRITTEN], *peak = v + FIRST_WRITTEN_PEAK, start = 0.0, f_b = 0.0;
     int j;
     memcpy(y, out, 6 * sizeof *y);
     y[6] = out[XB] - out[XP];
@@ -565,20 +574,9 @@ static int bw_exact_step(const Bearing *b, const BearingMap *mp, double h, doubl
         start = tau;
         if ((j + 1) % mp->per) continue;
         f_b = b->k_lin * y[XB] + b->c_b * y[VB] + b->k_h * y[6];
-        ae = dot(6, b->acc_e, y);
-        as = dot(6, b->acc_s, y);
-        ab = -(b->k_s * (y[XB] - y[1]) + b->c_s * (y[VB] - y[4]) + f_b) / b->m_b;
-        if (fabs(ae) > peak[0]) peak[0] = fabs(ae);
-        if (fabs(as) > peak[1]) peak[1] = fabs(as);
-        if (fabs(ab) > peak[2]) peak[2] = fabs(ab);
-        if (fabs(y[XB]) > peak[3]) peak[3] = fabs(y[XB]);
-        if (fabs(y[1] - y[XB]) > peak[4]) peak[4] = fabs(y[1] - y[XB]);
-        if (fabs(y[0] - y[1]) > peak[5]) peak[5] = fabs(y[0] - y[1]);
+        track(b, y, f_b, v);
     }
-    v[0] = ae; v[1] = as; v[2] = ab; v[3] = dot(6, b->shear, y); v[4] = f_b;
-    v[5] = y[1] - y[XB]; v[6] = y[0] - y[1];
-    v[13] = y[XB] - y[6]; v[14] = y[6] / b->z_max; v[15] = y[7];
-    return write_outputs(out, y, v);
+    return finish(b, out, y, v, f_b, y[XB] - y[6], y[6] / b->z_max, y[7]);
 }
 
 /* Phi and dPhi/dz of z' = v_b Phi for the direction of dx */
@@ -658,8 +656,9 @@ static int newmark_step(const Bearing *b, const BearingMap *mp, double h, double
                         double ag, double r) {
     const double (*m) = b->m, (*k)[3] = b->k, (*c)[3] = b->c;
     double g = b->gamma, be = b->beta, hs = mp->hs, c0, c1, keff[3][3];
-    double x[3], v[3], z[6], vals[N_WRITTEN], *peak = vals + 7, start = 0.0, f = 0.0, f_b = 0.0;
-    double x_p = out[XP], energy = out[ENERGY], ae = 0.0, as = 0.0, ab = 0.0, kt, xp1;
+    double x[3], v[3], z[6], vals[N_WRITTEN], *peak = vals + FIRST_WRITTEN_PEAK, start = 0.0;
+    double f = 0.0, f_b = 0.0;
+    double x_p = out[XP], energy = out[ENERGY], kt, xp1;
     double mode = 0.0;
     int s, p, q, it;
     c0 = 1.0 / (be * hs * hs);
@@ -728,20 +727,9 @@ static int newmark_step(const Bearing *b, const BearingMap *mp, double h, double
         memcpy(z, x, sizeof x);
         memcpy(z + 3, v, sizeof v);
         f_b = b->k_lin * x[2] + b->c_b * v[2] + f;
-        ae = dot(6, b->acc_e, z);
-        as = dot(6, b->acc_s, z);
-        ab = -(b->k_s * (x[2] - x[1]) + b->c_s * (v[2] - v[1]) + f_b) / b->m_b;
-        if (fabs(ae) > peak[0]) peak[0] = fabs(ae);
-        if (fabs(as) > peak[1]) peak[1] = fabs(as);
-        if (fabs(ab) > peak[2]) peak[2] = fabs(ab);
-        if (fabs(x[2]) > peak[3]) peak[3] = fabs(x[2]);
-        if (fabs(x[1] - x[2]) > peak[4]) peak[4] = fabs(x[1] - x[2]);
-        if (fabs(x[0] - x[1]) > peak[5]) peak[5] = fabs(x[0] - x[1]);
+        track(b, z, f_b, vals);
     }
-    vals[0] = ae; vals[1] = as; vals[2] = ab; vals[3] = dot(6, b->shear, z); vals[4] = f_b;
-    vals[5] = z[1] - z[XB]; vals[6] = z[0] - z[1];
-    vals[13] = x_p; vals[14] = mode; vals[15] = energy;
-    return write_outputs(out, z, vals);
+    return finish(b, out, z, vals, f_b, x_p, mode, energy);
 }
 
 int bearing_step(const Bearing *b, const BearingMap *map, double h, double *out, double ag,

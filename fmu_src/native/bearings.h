@@ -1,6 +1,6 @@
 /*
- * The nonlinear bearing laws (bilinear lead-rubber, flat sliding, friction pendulum, Bouc-Wen) in C99
- * with libc/libm only: the native twin of fmu_src/bearings.py, algorithm for algorithm (the
+ * The nonlinear bearing laws (bilinear lead-rubber, flat sliding, friction pendulum, Bouc-Wen)
+ * in C99 with libc/libm only: the native twin of fmu_src/bearings.py, algorithm for algorithm (the
  * same material, event functions, Taylor degree, bisection and Newton iterations), so the two
  * FMUs agree to round-off. See bearings.py for the physics and what is exact.
  *

@@ -20,7 +20,7 @@ from scipy.integrate import simpson
 from scipy.optimize import brentq
 
 from bearing_reference import G
-from helpers import FAST, logged, simulate, step_run
+from helpers import FAST, logged, run_kernel, simulate, step_run
 from isofmu.fmu import kernel
 from isofmu.fmu.structure_interface import OUTPUT_NAMES
 from isofmu.runner import FmuError, FmuRunner
@@ -36,22 +36,6 @@ SLIDER = {"bearing.model": 3, "bearing.friction_coefficient": 0.05, "bearing.dam
 PENDULUM = {"bearing.model": 4, "bearing.friction_coefficient": 0.05, "bearing.radius": 1.55,
             "bearing.damping": 2.0e4}
 BOUC_WEN = dict(LEAD_RUBBER, **{"bearing.model": 5, "bearing.bouc_wen_n": 2.0})
-
-
-def run_kernel(params, samples, dt, m=1):
-    """The kernel's stepper over the record (linear between samples) at step dt/m: every
-    output at t = 0, h, 2h, ..."""
-    k = kernel.Kernel(params)
-    h = dt / m
-    assert k.select(h) is None
-    buf = [0.0] * len(OUTPUT_NAMES)
-    rows = [list(buf)]
-    for i in range(len(samples) - 1):
-        slope = (samples[i + 1] - samples[i]) / dt
-        for j in range(m):
-            assert k.step(buf, 0, samples[i] + slope * j * h, slope)
-            rows.append(list(buf))
-    return np.array(rows)
 
 
 # -- closed forms and limits -----------------------------------------------------------------

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import simpson, solve_ivp
 
-from helpers import FAST
+from helpers import FAST, run_kernel
 from isofmu.fmu import kernel
 from isofmu.fmu.structure_interface import OUTPUT_NAMES
 from reference import TABLE_22_2, mck
@@ -26,21 +26,6 @@ SHAPES = {"n=1, beta=gamma": {},
                                          "bearing.damping": 2.0e4},
           "A=0.8, gamma>beta": {"bearing.bouc_wen_a": 0.8, "bearing.bouc_wen_beta": 0.3,
                                 "bearing.bouc_wen_gamma": 0.6}}
-
-
-def run_kernel(params, samples, dt, m=1):
-    """The kernel's stepper over the record (linear between samples) at step dt/m."""
-    k = kernel.Kernel(params)
-    h = dt / m
-    assert k.select(h) is None
-    buf = [0.0] * len(OUTPUT_NAMES)
-    rows = [list(buf)]
-    for i in range(len(samples) - 1):
-        slope = (samples[i + 1] - samples[i]) / dt
-        for j in range(m):
-            assert k.step(buf, 0, samples[i] + slope * j * h, slope)
-            rows.append(list(buf))
-    return np.array(rows)
 
 
 def scipy_reference(p, samples, dt):
@@ -83,11 +68,12 @@ def test_the_exact_integrator_equals_scipy_dop853_on_el_centro(elcentro_scaled, 
     assert np.all(np.max(np.abs(got - ref), axis=0) <= 1e-5 * peak), \
         np.max(np.abs(got - ref), axis=0) / peak
     alpha, k_1 = p["bearing.post_yield_ratio"], p["bearing.stiffness"]
-    force = alpha * k_1 * ref[:, 2] + (1 - alpha) * k_1 * ref[:, 6] + p["bearing.damping"] * ref[:, 5]
+    force = (alpha * k_1 * ref[:, 2] + (1 - alpha) * k_1 * ref[:, 6]
+             + p["bearing.damping"] * ref[:, 5])
     assert np.max(np.abs(y[:, COL["bearing.force"]] - force)) <= 1e-5 * np.max(np.abs(force))
     beta, gamma = p.get("bearing.bouc_wen_beta", 0.5), p.get("bearing.bouc_wen_gamma", 0.5)
-    z_max = (p["bearing.yield_force"] / k_1) * (p.get("bearing.bouc_wen_a", 1.0)
-                                                / (beta + gamma)) ** (1 / p.get("bearing.bouc_wen_n", 1.0))
+    a_bw, n_bw = p.get("bearing.bouc_wen_a", 1.0), p.get("bearing.bouc_wen_n", 1.0)
+    z_max = (p["bearing.yield_force"] / k_1) * (a_bw / (beta + gamma)) ** (1 / n_bw)
     assert np.max(np.abs(ref[:, 6])) > 0.8 * z_max  # it does yield
 
 
