@@ -104,26 +104,38 @@ def test_steps_equal_the_python_kernel_over_el_centro(native, elcentro_scaled, i
     rng = np.random.default_rng(17 + substeps)
     for trial in range(3):
         p = random_parameters(rng, fixed_base, integrator, substeps)
-        md = model(native, p)
-        k = kernel.Kernel(p)
-        out = (ctypes.c_double * N_OUT)()
-        ref = [0.0] * N_OUT
-        got_rows, ref_rows = [], []
-        for n in range(600):
-            h = 0.02 if n < 300 else 0.01  # a change of step size mid-run
-            slope = 0.0 if trial == 0 else (a[n + 1] - a[n]) / 0.02
-            assert native.model_select(md, h, ctypes.create_string_buffer(200), 200) is None
-            assert k.select(h) is None
-            native.model_step(md, out, a[n], slope)
-            k.step(ref, 0, a[n], slope)
-            got_rows.append(out[:])
-            ref_rows.append(list(ref))
-        got, want = np.array(got_rows), np.array(ref_rows)
-        peak = np.max(np.abs(want), axis=0)
-        err = np.max(np.abs(got - want), axis=0)
-        bad = [(interface.OUTPUT_NAMES[j], err[j] / peak[j]) for j in range(N_OUT)
-               if not err[j] <= 1e-12 * (peak[j] if peak[j] > 0 else 1.0)]
-        assert not bad, (bad, p)
+        assert_twins_agree(native, p, a, 600, slopes=trial > 0)
+
+
+def twin_runs(native, p, a, steps, slopes):
+    """Both kernels over a[:steps] at h = 0.02 s, then 0.01 s from half way (a change of step
+    size mid-run), zero-order hold or the record's slopes: (native rows, Python rows)."""
+    md = model(native, p)
+    k = kernel.Kernel(p)
+    out = (ctypes.c_double * N_OUT)()
+    ref = [0.0] * N_OUT
+    got_rows, ref_rows = [], []
+    for n in range(steps):
+        h = 0.02 if n < steps // 2 else 0.01
+        slope = (a[n + 1] - a[n]) / 0.02 if slopes else 0.0
+        assert native.model_select(md, h, ctypes.create_string_buffer(300), 300) is None
+        assert k.select(h) is None
+        assert native.model_step(md, out, a[n], slope) == 0
+        assert k.step(ref, 0, a[n], slope)
+        got_rows.append(out[:])
+        ref_rows.append(list(ref))
+    return np.array(got_rows), np.array(ref_rows)
+
+
+def assert_twins_agree(native, p, a, steps, slopes):
+    """Every output of the two kernels equal to 1e-12 of its peak; the Python rows."""
+    got, want = twin_runs(native, p, a, steps, slopes)
+    peak = np.max(np.abs(want), axis=0)
+    err = np.max(np.abs(got - want), axis=0)
+    bad = [(interface.OUTPUT_NAMES[j], err[j] / peak[j]) for j in range(N_OUT)
+           if not err[j] <= 1e-12 * (peak[j] if peak[j] > 0 else 1.0)]
+    assert not bad, (bad, p)
+    return want
 
 
 def test_calculated_parameters_equal_the_python_kernel(native):
@@ -142,15 +154,8 @@ def test_calculated_parameters_equal_the_python_kernel(native):
     assert all(math.isnan(x) for x in out)  # as the FMU reports invalid parameters
 
 
-@pytest.mark.parametrize("name,value", [
-    ("equipment.mass", 0.0), ("structure.mass", -3.5), ("base.mass", math.nan),
-    ("bearing.stiffness", -1e-300), ("equipment.damping", math.inf), ("integrator", 3),
-    ("substeps", 0), ("newmark_gamma", math.nan), ("newmark_beta", -math.inf),
-    ("structure.stiffness", -123456789.0), ("bearing.damping", -1e16),
-    ("equipment.stiffness", -0.0001),
-])
-def test_validation_messages_equal_the_python_kernel(native, name, value):
-    p = dict(interface.DEFAULTS, **{name: value})
+def refused_alike(native, p):
+    """The native kernel refuses p with the Python kernel's message, word for word."""
     r, i = arrays(p)
     msg = ctypes.create_string_buffer(300)
     assert native.model_validate(r, i, msg, 300) == 1
@@ -159,15 +164,21 @@ def test_validation_messages_equal_the_python_kernel(native, name, value):
     assert msg.value.decode() == str(err.value)
 
 
+@pytest.mark.parametrize("name,value", [
+    ("equipment.mass", 0.0), ("structure.mass", -3.5), ("base.mass", math.nan),
+    ("bearing.stiffness", -1e-300), ("equipment.damping", math.inf), ("integrator", 3),
+    ("substeps", 0), ("newmark_gamma", math.nan), ("newmark_beta", -math.inf),
+    ("structure.stiffness", -123456789.0), ("bearing.damping", -1e16),
+    ("equipment.stiffness", -0.0001),
+])
+def test_validation_messages_equal_the_python_kernel(native, name, value):
+    refused_alike(native, dict(interface.DEFAULTS, **{name: value}))
+
+
 def test_newmark_stability_messages_equal_the_python_kernel(native):
     for gamma, beta in ((0.4, 0.25), (0.5, 0.2), (0.8, 0.3)):
-        p = dict(interface.DEFAULTS, integrator=2, newmark_gamma=gamma, newmark_beta=beta)
-        r, i = arrays(p)
-        msg = ctypes.create_string_buffer(300)
-        assert native.model_validate(r, i, msg, 300) == 1
-        with pytest.raises(kernel.ParameterError) as err:
-            kernel.validate(p)
-        assert msg.value.decode() == str(err.value)
+        refused_alike(native, dict(interface.DEFAULTS, integrator=2, newmark_gamma=gamma,
+                                   newmark_beta=beta))
     r, i = arrays(dict(interface.DEFAULTS))
     assert native.model_validate(r, i, ctypes.create_string_buffer(300), 300) == 0
 
@@ -223,28 +234,9 @@ def test_bearing_steps_equal_the_python_kernel_over_el_centro(native, elcentro_s
     rng = np.random.default_rng(100 * law + 10 * integrator + substeps)
     for trial in range(3):
         p = random_bearing(rng, law, integrator, substeps)
-        md = model(native, p)
-        k = kernel.Kernel(p)
-        out = (ctypes.c_double * N_OUT)()
-        ref = [0.0] * N_OUT
-        got_rows, ref_rows = [], []
-        for n in range(500):
-            h = 0.02 if n < 250 else 0.01
-            slope = 0.0 if trial == 0 else (a[n + 1] - a[n]) / 0.02
-            assert native.model_select(md, h, ctypes.create_string_buffer(300), 300) is None
-            assert k.select(h) is None
-            assert native.model_step(md, out, a[n], slope) == 0
-            assert k.step(ref, 0, a[n], slope)
-            got_rows.append(out[:])
-            ref_rows.append(list(ref))
-        got, want = np.array(got_rows), np.array(ref_rows)
+        want = assert_twins_agree(native, p, a, 500, slopes=trial > 0)
         assert np.any(want[:, interface.OUTPUT_NAMES.index("bearing.slip_state")] != 0.0) \
             or p["bearing.friction_coefficient"] < 0.03 or law in (2, 5)
-        peak = np.max(np.abs(want), axis=0)
-        err = np.max(np.abs(got - want), axis=0)
-        bad = [(interface.OUTPUT_NAMES[j], err[j] / peak[j]) for j in range(N_OUT)
-               if not err[j] <= 1e-12 * (peak[j] if peak[j] > 0 else 1.0)]
-        assert not bad, (bad, p)
 
 
 @pytest.mark.parametrize("params", [
@@ -271,13 +263,7 @@ def test_bearing_steps_equal_the_python_kernel_over_el_centro(native, elcentro_s
     {"bearing.model": 5, "bearing.bouc_wen_beta": -0.7, "bearing.bouc_wen_gamma": 0.3},
 ])
 def test_bearing_validation_messages_equal_the_python_kernel(native, params):
-    p = dict(interface.DEFAULTS, **params)
-    r, i = arrays(p)
-    msg = ctypes.create_string_buffer(300)
-    assert native.model_validate(r, i, msg, 300) == 1
-    with pytest.raises(kernel.ParameterError) as err:
-        kernel.validate(p)
-    assert msg.value.decode() == str(err.value)
+    refused_alike(native, dict(interface.DEFAULTS, **params))
 
 
 def test_bearing_step_sizes_refused_as_the_python_kernel(native):

@@ -348,26 +348,20 @@ def test_a_bad_file_in_a_glob_is_named(tmp_path, fmu_path, capsys, name, content
     assert err.count("\n") == 1 and f"records: 'suite/{name}'" in err and message in err, err
 
 
-def test_isolated_period_needs_an_isolated_case(tmp_path, fmu_path, capsys):
+@pytest.mark.parametrize("case,message", [
+    ("fixed_base = true", "needs an isolated case"),
+    # eq. 22.12's period is the linear bearing's: a friction pendulum has none to scale to
+    ('"bearing.model" = 4', "bearing.model = 4 (friction pendulum); give the period in s"),
+])
+def test_the_isolated_period_needs_an_isolated_linear_case(tmp_path, fmu_path, capsys, case,
+                                                           message):
     two_records(tmp_path)
     p = tmp_path / "bad.toml"
-    p.write_text(suite_text(["suite/*.csv"], cases='[[case]]\nname = "f"\nfixed_base = true\n',
+    p.write_text(suite_text(["suite/*.csv"], cases=f'[[case]]\nname = "c"\n{case}\n',
                             scaling='scale_to_sa = { period = "isolated", value = 1.0 }'))
     assert isofmu_run(p, "--quiet", "--out", tmp_path / "o", "--fmu", fmu_path) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "needs an isolated case" in err
-
-
-def test_isolated_period_of_a_nonlinear_bearing_is_refused(tmp_path, fmu_path, capsys):
-    """Eq. 22.12's period is the linear bearing's: a friction pendulum has none to scale to."""
-    two_records(tmp_path)
-    p = tmp_path / "bad.toml"
-    p.write_text(suite_text(["suite/*.csv"], cases='[[case]]\nname = "fp"\n"bearing.model" = 4\n',
-                            scaling='scale_to_sa = { period = "isolated", value = 1.0 }'))
-    assert isofmu_run(p, "--quiet", "--out", tmp_path / "o", "--fmu", fmu_path) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "bearing.model = 4 (friction pendulum)" in err, err
-    assert "give the period in s" in err
+    assert err.count("\n") == 1 and message in err, err
 
 
 @pytest.mark.parametrize("simulation,message", [
