@@ -650,12 +650,20 @@ def bouc_wen_stepper(p, h):
     #: z' = v_b Phi(z) is stiff near the bound: |dz'/dz| reaches n |v_b| A / z_max there
     stiff = bw.RATE * bw.z_max / (bw.n * bw.a)
 
+    (k0, k1, k2), (c0, c1, c2), (m0, m1, m2) = k, c, m
+    bw_a, bw_n, bw_beta, bw_gamma, d_y = bw.a, bw.n, bw.beta, bw.gamma, bw.d_y
+
     def rhs(y, ag):
-        f = [sum(k[i][j] * y[j] + c[i][j] * y[3 + j] for j in range(3)) for i in range(3)]
-        f[2] += k_h * y[6]
-        dz = bw.rate(y[6], y[5])
-        return [y[3], y[4], y[5], -f[0] / m[0] - ag, -f[1] / m[1] - ag, -f[2] / m[2] - ag, dz,
-                k_h * y[6] * (y[5] - dz / a_bw)]
+        """y' (the sums unrolled, in the order of sum() over j: the C twin's)."""
+        x0, x1, x2, v0, v1, v2, z = y[0], y[1], y[2], y[3], y[4], y[5], y[6]
+        f0 = (k0[0] * x0 + c0[0] * v0) + (k0[1] * x1 + c0[1] * v1) + (k0[2] * x2 + c0[2] * v2)
+        f1 = (k1[0] * x0 + c1[0] * v0) + (k1[1] * x1 + c1[1] * v1) + (k1[2] * x2 + c1[2] * v2)
+        f2 = (k2[0] * x0 + c2[0] * v0) + (k2[1] * x1 + c2[1] * v1) + (k2[2] * x2 + c2[2] * v2)
+        f2 += k_h * z
+        s = 1.0 if v2 * z > 0.0 else -1.0  # BoucWen.rate
+        dz = v2 * (bw_a - (abs(z) / d_y) ** bw_n * (bw_gamma + bw_beta * s))
+        return [v0, v1, v2, -f0 / m0 - ag, -f1 / m1 - ag, -f2 / m2 - ag, dz,
+                k_h * z * (v2 - dz / a_bw)]
 
     def rk4(y, a0, r, hs):
         k1 = rhs(y, a0)
