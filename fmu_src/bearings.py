@@ -734,14 +734,17 @@ def effective_properties(p, d):
 
     The linear law (model 1) is k_b at every amplitude, with its c_b. d must be positive and
     finite (ValueError otherwise: the secant of a zero amplitude is the tangent, not this).
-    Bouc-Wen (model 5) is not an EPP element: its cycle at d has no closed form here
-    (NotImplementedError; ``element`` gives only its bilinear envelope)."""
+    Bouc-Wen (model 5) has no closed form: its steady displacement-controlled cycle -d..+d is
+    integrated (``bouc_wen_cycle``): F(d) = alpha k_1 d + (1 - alpha) k_1 z(d), E_loop the
+    loop's area, Q its force at x = 0, D_y = F_y / k_1."""
     if not (d > 0.0 and d - d == 0.0):
         raise ValueError(f"the displacement amplitude must be a positive finite number of "
                          f"metres, not {d!r}")
     if p["bearing.model"] == BOUC_WEN:
-        raise NotImplementedError("the Bouc-Wen law's equivalent linear bearing at an amplitude "
-                                  "(its steady cycle) is not implemented")
+        bw = BoucWen(p)
+        z_d, e_loop, z_0 = bouc_wen_cycle(bw, d)
+        return _effective(p, bw.k_lin * d + bw.k_h * z_d, d, e_loop, bw.k_h * z_0, bw.d_y,
+                          bw.k_lin, bw.k_h * bw.a)
     if p["bearing.model"] == LINEAR:
         k_lin, k_p, f_p = p["bearing.stiffness"], 0.0, 0.0
     else:
@@ -754,8 +757,13 @@ def effective_properties(p, d):
         force = k_lin * d + f_p
     else:
         force = (k_lin + k_p) * d
-    k_eff = force / d
     e_loop = 4.0 * f_p * (d - d_y) if f_p > 0.0 and k_p > 0.0 and d > d_y else 0.0
+    return _effective(p, force, d, e_loop, f_p, d_y, k_lin, k_p)
+
+
+def _effective(p, force, d, e_loop, strength, d_y, k_lin, k_p):
+    """effective_properties' dict from the loop's tip force F(d) and its area E_loop."""
+    k_eff = force / d
     if k_eff > 0.0:
         beta_h = e_loop / (2.0 * math.pi * k_eff * d * d)
         beta_v = viscous_damping(p, k_eff)
@@ -766,8 +774,54 @@ def effective_properties(p, d):
     return {"effective_stiffness": k_eff, "force": force, "loop_energy": e_loop,
             "hysteretic_damping": beta_h, "viscous_damping": beta_v,
             "effective_damping": beta_h + beta_v, "effective_period": period,
-            "characteristic_strength": f_p, "yield_displacement": d_y,
+            "characteristic_strength": strength, "yield_displacement": d_y,
             "k_lin": k_lin, "k_p": k_p}
+
+
+def bouc_wen_cycle(bw, d, steps=2000):
+    """The Bouc-Wen element's steady displacement-controlled cycle -d..+d, in RK4 steps of
+    d / steps on dz/dx = A - |z/D_y|^n (gamma + beta sgn(dx z)) (rate-independent: the loop in
+    x is the law's): (z at +d, the cycle's area (1 - alpha) k_1 times the integral of z dx by
+    the trapezoidal rule, |z| where its descending branch crosses x = 0). Steady and
+    symmetric: the branch d -> -d from z* ends at -z*; z* by the secant method from the
+    virgin curve's z(d) (cycling instead shakes down slowly below yield: ten cycles and more)."""
+    a, n, beta, gamma, d_y = bw.a, bw.n, bw.beta, bw.gamma, bw.d_y
+
+    def slope(z, sign):
+        s = 1.0 if sign * z > 0.0 else -1.0
+        return a - (abs(z) / d_y) ** n * (gamma + beta * s)
+
+    def leg(z, sign, count):
+        """count RK4 steps of sign d / steps: the z values, the start's included."""
+        hx = sign * d / steps
+        zs = [z]
+        for _ in range(count):
+            k1 = slope(z, sign)
+            k2 = slope(z + 0.5 * hx * k1, sign)
+            k3 = slope(z + 0.5 * hx * k2, sign)
+            k4 = slope(z + hx * k3, sign)
+            z = z + hx / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            zs.append(z)
+        return zs
+
+    def mismatch(z):  # 0 for the steady cycle's z at +d
+        return leg(z, -1.0, 2 * steps)[-1] + z
+
+    z_a = leg(0.0, 1.0, steps)[-1]
+    g_a = mismatch(z_a)
+    z_b = z_a - g_a  # one shake-down half cycle: -(the end of the branch)
+    g_b = mismatch(z_b)
+    for _ in range(30):
+        if g_b == g_a or abs(g_b) <= 1e-15 * bw.z_max:
+            break
+        z_a, g_a, z_b = z_b, g_b, z_b - g_b * (z_b - z_a) / (g_b - g_a)
+        g_b = mismatch(z_b)
+    down = leg(z_b, -1.0, 2 * steps)
+    up = leg(down[-1], 1.0, 2 * steps)
+    hx = d / steps
+    area = hx * (math.fsum(up) - 0.5 * (up[0] + up[-1])) \
+        - hx * (math.fsum(down) - 0.5 * (down[0] + down[-1]))
+    return z_b, bw.k_h * area, abs(down[steps])
 
 
 def viscous_damping(p, k_eff):

@@ -59,12 +59,7 @@ def equivalent_linear(params, x, force, energy):
     start = int(before[-1]) if len(before) else 0
     end = int(after[1]) if len(after) > 1 else len(x) - 1
     e_loop = float(energy[end] - energy[start])
-    try:  # the law's own loop at the same amplitude
-        ideal = effective_properties(params, span / 2.0)
-    except NotImplementedError:  # (Bouc-Wen: no closed form)
-        ideal = dict.fromkeys(("effective_stiffness", "loop_energy", "hysteretic_damping",
-                               "effective_period", "characteristic_strength",
-                               "yield_displacement"))
+    ideal = effective_properties(params, span / 2.0)  # the law's own loop at that amplitude
     beta = 2.0 / math.pi * e_loop / (k_eff * span ** 2)
     return {
         "law": BEARING_LAWS[params["bearing.model"]],
@@ -88,7 +83,7 @@ def equivalent_linear(params, x, force, energy):
                       "dissipated by yielding/friction over the cycle containing the peak "
                       "displacement (viscous c_b excluded); ideal_*: the law's own equivalent "
                       "linear bearing at D = (|D+| + |D-|)/2, secant F(D)/D and loop "
-                      "4 Q_d (D - D_y)"}
+                      "4 Q_d (D - D_y) (Bouc-Wen: its steady cycle -D..D integrated)"}
 
 
 def loop_of(params, series):
@@ -132,8 +127,8 @@ def at_displacement(p, d=None):
     """The Linearisation of ``isofmu modal``/``design`` for the parameter set p: the law's
     secant k_eff = F(d)/d at a bearing amplitude d (m; ``bearings.effective_properties``).
     Without d the linear law is k_b, the bilinear and Bouc-Wen laws their initial stiffness
-    (small amplitudes, below yield); a sliding law has no elastic stiffness, and Bouc-Wen's
-    cycle at d is not implemented: LinearisationError."""
+    (small amplitudes, below yield); a sliding law has no elastic stiffness:
+    LinearisationError."""
     law = BEARING_LAWS[p["bearing.model"]]
     if p["bearing.model"] == LINEAR:
         return Linearisation(law, p["bearing.stiffness"], "the bearing.stiffness k_b of the "
@@ -147,11 +142,6 @@ def at_displacement(p, d=None):
             return Linearisation(law, k_lin + k_p, f"the initial stiffness {which} (pre-yield: "
                                  f"valid for amplitudes below the yield displacement D_y = "
                                  f"F_y/k_1 = {d_y:.4g} m)")
-    if p["bearing.model"] == BOUC_WEN:
-        raise LinearisationError("bearing.model = 5 (Bouc-Wen): its equivalent linear bearing "
-                                 "at an amplitude D is not implemented (only from a run's loop: "
-                                 "isofmu run writes its k_eff into summary.json); leave out the "
-                                 "displacement for its initial stiffness")
     if d is None:
         raise LinearisationError(f"bearing.model = {p['bearing.model']} ({law}) has no elastic "
                                  "stiffness of its own (it sticks until the friction force "

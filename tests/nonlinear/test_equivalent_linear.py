@@ -21,6 +21,8 @@ import re
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 from scipy.linalg import eigh
 
 from bearing_reference import G
@@ -167,6 +169,8 @@ def harmonic_cycle(law, amplitude, omega, base_mass, spring, h=2e-4, periods=6):
     ("lead-rubber, small amplitude", LEAD_RUBBER, 0.02, 1e9, 0.1 * 2.546e7),
     ("friction pendulum", PENDULUM, 0.1, 1e5, (1e5 + 2e-6) * G / 1.5523),
     ("flat slider", SLIDER, 0.08, 1e5, 0.0),
+    ("Bouc-Wen", dict(LEAD_RUBBER, **{"bearing.model": 5, "bearing.bouc_wen_n": 2.0}), 0.08,
+     1e9, 0.1 * 2.546e7),
 ])
 def test_the_function_is_the_loop_the_kernel_traces(name, law, amplitude, base_mass, spring):
     """Over one cycle of the harmonic loop (c_b = 0), from a maximum x_1 of x_b through the
@@ -252,10 +256,58 @@ def test_a_bilinear_bearing_without_a_displacement_uses_its_initial_stiffness(ca
     assert modal_rows(out)[0][0] == pytest.approx(eigen_frequencies(2.546e6)[0], abs=5e-5)
 
 
-def test_bouc_wen_has_its_initial_tangent_and_no_amplitude_route(capsys):
-    """Bouc-Wen (law 5) is smooth, not an EPP element: without a displacement its initial
-    tangent alpha k_1 + (1 - alpha) A k_1 (dF/dx at z = 0); its cycle at an amplitude is not
-    implemented, said in one line (exit 2), not answered with its bilinear envelope."""
+def bouc_wen_reference_cycle(p, d):
+    """scipy DOP853 (rtol 1e-12) of Wen's dz/dx = A - |z/D_y|^n (gamma + beta sgn(dx z)) on
+    the steady cycle -d..d (brentq: the branch d -> -d from z ends at -z): (z at d, the
+    cycle's integral of z dx, |z| at x = 0 on its descending branch)."""
+    a, beta = p["bearing.bouc_wen_a"], p["bearing.bouc_wen_beta"]
+    gamma, n = p["bearing.bouc_wen_gamma"], p["bearing.bouc_wen_n"]
+    d_y = p["bearing.yield_force"] / p["bearing.stiffness"]
+
+    def leg(z0, x0, x1):
+        sign = np.sign(x1 - x0)
+
+        def rhs(x, z):
+            return [a - abs(z[0] / d_y) ** n * (gamma + beta * np.sign(sign * z[0]))]
+
+        sol = solve_ivp(rhs, (x0, x1), [z0], method="DOP853", rtol=1e-12, atol=1e-16,
+                        dense_output=True)
+        return sol
+
+    z_bound = d_y * (a / (beta + gamma)) ** (1 / n)
+    z = brentq(lambda z: leg(z, d, -d).y[0, -1] + z, 0.0, z_bound * (1 + 1e-6), xtol=1e-16,
+               rtol=1e-14)
+    down = leg(z, d, -d)
+    up = leg(down.y[0, -1], -d, d)
+    xs = np.linspace(-d, d, 20001)
+    area = np.trapezoid(up.sol(xs)[0] - down.sol(xs)[0], xs)
+    return z, area, abs(down.sol(0.0)[0])
+
+
+@pytest.mark.parametrize("shape", [{}, {"bearing.bouc_wen_n": 2.0},
+                                   {"bearing.bouc_wen_n": 1.5, "bearing.bouc_wen_a": 0.8,
+                                    "bearing.bouc_wen_beta": 0.3, "bearing.bouc_wen_gamma": 0.6}])
+@pytest.mark.parametrize("d", [0.004, 0.03, 0.1])
+def test_bouc_wen_at_an_amplitude_is_its_steady_cycle(shape, d):
+    """Bouc-Wen's equivalent linear bearing at D is its steady cycle's: k_eff = F(D)/D with
+    F = alpha k_1 x + (1 - alpha) k_1 z, E_loop = (1 - alpha) k_1 times the loop's z dx, Q its
+    force at x = 0; against scipy's DOP853 of the same equation, to 1e-6."""
+    p = params(**dict(LEAD_RUBBER, **{"bearing.model": 5}, **shape))
+    z_d, area, z_0 = bouc_wen_reference_cycle(p, d)
+    k_1, alpha = p["bearing.stiffness"], p["bearing.post_yield_ratio"]
+    e = effective_properties(p, d)
+    k_eff = (alpha * k_1 * d + (1 - alpha) * k_1 * z_d) / d
+    assert e["effective_stiffness"] == pytest.approx(k_eff, rel=1e-6)
+    assert e["loop_energy"] == pytest.approx((1 - alpha) * k_1 * area, rel=1e-6)
+    assert e["characteristic_strength"] == pytest.approx((1 - alpha) * k_1 * z_0, rel=1e-6)
+    assert e["hysteretic_damping"] == pytest.approx(
+        (1 - alpha) * k_1 * area / (2 * math.pi * k_eff * d * d), rel=1e-6)
+
+
+def test_bouc_wen_has_its_initial_tangent_or_its_cycle_at_the_displacement(capsys):
+    """Bouc-Wen (law 5) without a displacement: its initial tangent alpha k_1 + (1 - alpha) A k_1
+    (dF/dx at z = 0); with one, its steady cycle's k_eff, the modes numpy's eigenvalues with
+    k_b = k_eff."""
     law = dict(LEAD_RUBBER, **{"bearing.model": 5, "bearing.bouc_wen_a": 0.8})
     assert cli.main(["modal", *law_args(law)]) == 0
     out = capsys.readouterr().out
@@ -264,12 +316,13 @@ def test_bouc_wen_has_its_initial_tangent_and_no_amplitude_route(capsys):
     assert "--displacement D" not in out
     for (w, _), ref in zip(modal_rows(out), eigen_frequencies(k_0)):
         assert w == pytest.approx(ref, abs=5e-5)
-    assert cli.main(["design", *law_args(law), "--displacement", "0.1"]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "Bouc-Wen): its equivalent linear bearing at an amplitude D " \
-        "is not implemented" in err
-    with pytest.raises(NotImplementedError):
-        effective_properties(params(**law), 0.1)
+    assert cli.main(["modal", *law_args(law), "--displacement", "0.1"]) == 0
+    out = capsys.readouterr().out
+    z_d, _, _ = bouc_wen_reference_cycle(params(**law), 0.1)
+    k_eff = (0.1 * 2.546e7 * 0.1 + 0.9 * 2.546e7 * z_d) / 0.1
+    assert "Bouc-Wen bearing linearised at D = 0.1 m" in out, out
+    for (w, _), ref in zip(modal_rows(out), eigen_frequencies(k_eff)):
+        assert w == pytest.approx(ref, abs=5e-5)
 
 
 def test_a_scenario_case_takes_the_displacement(capsys):
@@ -379,10 +432,16 @@ def test_a_run_linearises_without_the_loop_outputs_and_a_stuck_slider_is_a_fixed
     k_eff = pendulum["equivalent_linear"]["effective_stiffness_N_m"]
     assert np.allclose(pendulum["modal"]["frequencies_rad_s"], eigen_frequencies(k_eff),
                        rtol=1e-9)
-    # Bouc-Wen: the loop's k_eff too, and no closed-form ideal bearing beside it
+    # Bouc-Wen: the loop's k_eff too, and beside it its steady cycle's at D = (D+ - D-)/2
+    # (scipy's, independently)
     bouc_wen = summary["cases"]["bouc-wen"]
-    k_eff = bouc_wen["equivalent_linear"]["effective_stiffness_N_m"]
-    assert bouc_wen["equivalent_linear"]["ideal_effective_stiffness_N_m"] is None
+    eq = bouc_wen["equivalent_linear"]
+    k_eff = eq["effective_stiffness_N_m"]
+    d = (eq["max_displacement_m"] - eq["min_displacement_m"]) / 2
+    law = params(**dict(LEAD_RUBBER, **{"bearing.model": 5}))
+    z_d, _, _ = bouc_wen_reference_cycle(law, d)
+    assert eq["ideal_effective_stiffness_N_m"] == pytest.approx(
+        (0.1 * 2.546e7 * d + 0.9 * 2.546e7 * z_d) / d, rel=1e-6)
     assert np.allclose(bouc_wen["modal"]["frequencies_rad_s"], eigen_frequencies(k_eff),
                        rtol=1e-9)
     stuck = summary["cases"]["stuck"]
