@@ -41,7 +41,8 @@ def timed(fn, repeat):
 # -- OpenSeesPy, in a child process (isofmu.opensees) -----------------------------------------
 
 def opensees_worker():
-    """The child: for each job {params: [...], records: [[...]], dt, fixed: [...], repeat},
+    """The child: for each job {params: [...], records: [[...]], dt, fixed: [...], repeat,
+    optionally bearing: OpenSees materials (isofmu.opensees.build)},
     the best and median seconds of its runs (isofmu.opensees.envelope: the model set up, one
     analyze(N, dt), the envelope recorded) and the peaks of the last."""
     from . import opensees as model
@@ -52,7 +53,8 @@ def opensees_worker():
         path = str(Path(tmp) / "envelope.out")
         for job in jobs:
             def all_runs():
-                return [model.envelope(ops, p, rec, job["dt"], fixed, path)
+                return [model.envelope(ops, p, rec, job["dt"], fixed, path,
+                                       job.get("bearing", model.LINEAR))
                         for p, rec, fixed in zip(job["params"], job["records"], job["fixed"])]
             best, median, peaks = timed(all_runs, job["repeat"])
             out.append({"best": best, "median": median, "peaks": peaks})

@@ -31,6 +31,41 @@ MARKER = "--- isofmu.opensees result ---"
 LINEAR = None
 
 
+#: standard gravity (m/s2), for the weight the sliding bearings carry (as the laws define it)
+G = 9.80665
+
+
+def bearing_materials(p, law):
+    """The nonlinear bearing as OpenSees' own uniaxial materials, chosen from the law's
+    textbook definition, not from our kernel: [(type, its arguments after the tag)], each its
+    own zeroLength element in parallel (``build``'s ``bearing``):
+
+    * "bilinear" (lead-rubber): Steel01(F_y, k_1, alpha) (bilinear, kinematic hardening) and an
+      Elastic(0, c_b) dashpot;
+    * "sliding": ElasticPP(k_stick, mu W / k_stick) and Elastic(0, c_b);
+    * "pendulum": ElasticPP(k_stick, mu W / k_stick) and Elastic(W / R, c_b);
+    * "bouc-wen": BoucWen(alpha, k_1, n, gamma / D_y^n, beta / D_y^n, A, 0, 0, 0) (OpenSees' z
+      is a displacement, ours is scaled by D_y = F_y / k_1; no degradation; its local Newton to
+      1e-14 m) and Elastic(0, c_b).
+
+    W = (m_e + m_s + m_b) g; the sliders need a finite stick stiffness (OpenSees has no rigid
+    stick)."""
+    W = (p["equipment.mass"] + p["structure.mass"] + p["base.mass"]) * G
+    c_b = p["bearing.damping"]
+    if law == "bouc-wen":
+        n, d_y = p["bearing.bouc_wen_n"], p["bearing.yield_force"] / p["bearing.stiffness"]
+        return [("BoucWen", p["bearing.post_yield_ratio"], p["bearing.stiffness"], n,
+                 p["bearing.bouc_wen_gamma"] / d_y ** n, p["bearing.bouc_wen_beta"] / d_y ** n,
+                 p["bearing.bouc_wen_a"], 0.0, 0.0, 0.0, 1e-14, 100), ("Elastic", 0.0, c_b)]
+    if law == "bilinear":
+        return [("Steel01", p["bearing.yield_force"], p["bearing.stiffness"],
+                 p["bearing.post_yield_ratio"]), ("Elastic", 0.0, c_b)]
+    k = p["bearing.stick_stiffness"]
+    fric = ("ElasticPP", k, p["bearing.friction_coefficient"] * W / k)
+    restoring = W / p["bearing.radius"] if law == "pendulum" else 0.0
+    return [fric, ("Elastic", restoring, c_b)]
+
+
 # -- the model (in the child) ------------------------------------------------------------------
 
 def load():
@@ -106,14 +141,14 @@ def history(ops, p, samples, dt, fixed_base=False, bearing=LINEAR, step=None, ga
     return out
 
 
-def envelope(ops, p, samples, dt, fixed_base, path):
-    """One linear run as OpenSees users write it: analyze(N, dt) in one call, the absolute
-    accelerations' envelope recorded (-timeSeries) into ``path``; their absolute peaks
-    (equipment, structure, base)."""
-    build(ops, p, samples, dt, fixed_base)
+def envelope(ops, p, samples, dt, fixed_base, path, bearing=LINEAR):
+    """One run as OpenSees users write it: analyze(N, dt) in one call (Newton iterations for a
+    nonlinear ``bearing``, as ``build`` takes it), the absolute accelerations' envelope
+    recorded (-timeSeries) into ``path``; their absolute peaks (equipment, structure, base)."""
+    build(ops, p, samples, dt, fixed_base, bearing)
     ops.recorder("EnvelopeNode", "-file", path, "-timeSeries", 1, "-node", 3, 2, 1, "-dof", 1,
                  "accel")
-    analysis(ops)
+    analysis(ops, newton=bearing is not LINEAR)
     ops.analyze(len(samples) - 1, dt)
     ops.wipe()  # closes the recorder: the envelope is written
     return [float(x) for x in Path(path).read_text().split()[-3:]]

@@ -1,6 +1,6 @@
 """Independent references for the nonlinear bearings: OpenSeesPy with OpenSees' own bearing
-materials (opensees_bearings.py, run by isofmu.opensees in a subprocess) and closed forms. No
-import of our kernel or bearing laws."""
+materials (isofmu.opensees.bearing_materials, from the laws' textbook definitions, run in a
+subprocess) and closed forms. No import of our kernel or bearing laws."""
 
 import numpy as np
 
@@ -12,8 +12,7 @@ def opensees_bearing_response(p, law, samples, dt, step, record_every=1):
     """OpenSees Newmark (1/2, 1/4) + Newton with the bearing as OpenSees' own material:
     (time, x (e, s, b), absolute a (e, s, b), bearing force) every ``record_every`` steps."""
     from isofmu import opensees
-    from opensees_bearings import bearing_materials
-    out = opensees.response(p, samples, dt, bearing=bearing_materials(p, law), step=step,
+    out = opensees.response(p, samples, dt, bearing=opensees.bearing_materials(p, law), step=step,
                             record_every=record_every, timeout=1200)
     return (np.array(out["time"]), np.array(out["x"]), np.array(out["a"]),
             np.array(out["force"]))

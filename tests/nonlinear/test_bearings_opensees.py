@@ -1,7 +1,7 @@
 """The nonlinear bearings through the FMU (fmpy's FMU2Slave via FmuRunner, first-order hold)
 against OpenSeesPy with the bearing as OpenSees' own uniaxial material (Steel01 for the
 bilinear law, ElasticPP for friction, ElasticPP + Elastic(W/R) for the pendulum, BoucWen for
-Bouc-Wen; see opensees_bearings.py), on El Centro and a Kanai-Tajimi record.
+Bouc-Wen; see isofmu.opensees.bearing_materials), on El Centro and a Kanai-Tajimi record.
 
 * the exact event-driven integrator (Bouc-Wen: RK4) against OpenSees' Newmark + Newton at a
   step 10 times smaller (its error there is far below the bound; Bouc-Wen's backward-Euler z
