@@ -576,13 +576,9 @@ class BoucWen:
         self.gamma, self.n = p["bearing.bouc_wen_gamma"], p["bearing.bouc_wen_n"]
         self.z_max = self.d_y * (self.a / (self.beta + self.gamma)) ** (1.0 / self.n)
 
-    def rate(self, z, v_b):
-        """z' (OpenSees' signum: -1 at 0)."""
-        s = 1.0 if v_b * z > 0.0 else -1.0
-        return v_b * (self.a - (abs(z) / self.d_y) ** self.n * (self.gamma + self.beta * s))
-
     def _phi(self, z, dx):
-        """(Phi, dPhi/dz) of z' = v_b Phi for the direction of dx."""
+        """(Phi, dPhi/dz) of Wen's z' = v_b Phi for the direction of dx (OpenSeesPy's signum:
+        -1 at 0). bouc_wen_stepper's rhs writes Phi out inline (its hot loop)."""
         psi = self.gamma + self.beta * (1.0 if dx * z > 0.0 else -1.0)
         u = abs(z) / self.d_y
         phi = self.a - u ** self.n * psi
@@ -660,7 +656,7 @@ def bouc_wen_stepper(p, h):
         f1 = (k1[0] * x0 + c1[0] * v0) + (k1[1] * x1 + c1[1] * v1) + (k1[2] * x2 + c1[2] * v2)
         f2 = (k2[0] * x0 + c2[0] * v0) + (k2[1] * x1 + c2[1] * v1) + (k2[2] * x2 + c2[2] * v2)
         f2 += k_h * z
-        s = 1.0 if v2 * z > 0.0 else -1.0  # BoucWen.rate
+        s = 1.0 if v2 * z > 0.0 else -1.0  # BoucWen._phi, inline
         dz = v2 * (bw_a - (abs(z) / d_y) ** bw_n * (bw_gamma + bw_beta * s))
         return [v0, v1, v2, -f0 / m0 - ag, -f1 / m1 - ag, -f2 / m2 - ag, dz,
                 k_h * z * (v2 - dz / a_bw)]
@@ -767,7 +763,7 @@ def _effective(p, force, d, e_loop, strength, d_y, k_lin, k_p):
     if k_eff > 0.0:
         beta_h = e_loop / (2.0 * math.pi * k_eff * d * d)
         beta_v = viscous_damping(p, k_eff)
-        period = 2.0 * math.pi * math.sqrt(weight(p) / GRAVITY / k_eff)
+        period = effective_period(p, k_eff)
     else:  # no stiffness at all (flat sliding without friction): no period, no ratio
         beta_h = beta_v = math.nan
         period = math.inf
@@ -785,11 +781,8 @@ def bouc_wen_cycle(bw, d, steps=2000):
     the trapezoidal rule, |z| where its descending branch crosses x = 0). Steady and
     symmetric: the branch d -> -d from z* ends at -z*; z* by the secant method from the
     virgin curve's z(d) (cycling instead shakes down slowly below yield: ten cycles and more)."""
-    a, n, beta, gamma, d_y = bw.a, bw.n, bw.beta, bw.gamma, bw.d_y
-
     def slope(z, sign):
-        s = 1.0 if sign * z > 0.0 else -1.0
-        return a - (abs(z) / d_y) ** n * (gamma + beta * s)
+        return bw._phi(z, sign)[0]
 
     def leg(z, sign, count):
         """count RK4 steps of sign d / steps: the z values, the start's included."""
@@ -822,6 +815,12 @@ def bouc_wen_cycle(bw, d, steps=2000):
     area = hx * (math.fsum(up) - 0.5 * (up[0] + up[-1])) \
         - hx * (math.fsum(down) - 0.5 * (down[0] + down[-1]))
     return z_b, bw.k_h * area, abs(down[steps])
+
+
+def effective_period(p, k_eff):
+    """T_eff = 2 pi sqrt(W / (g k_eff)) (s): the bearings carrying W on k_eff, the
+    superstructure rigid (ASCE 7-16 eq. 17.5-2)."""
+    return 2.0 * math.pi * math.sqrt(weight(p) / GRAVITY / k_eff)
 
 
 def viscous_damping(p, k_eff):

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .fmu.bearings import (GRAVITY, effective_properties, element, is_nonlinear,
-                           viscous_damping, weight)
+from .fmu.bearings import (effective_period, effective_properties, element, is_nonlinear,
+                           viscous_damping)
 from .fmu.structure_interface import BEARING_LAWS, BILINEAR, BOUC_WEN, LINEAR
 
 #: the outputs the loops are drawn from; a scenario lists them in [simulation] outputs
@@ -66,7 +66,7 @@ def equivalent_linear(params, x, force, energy):
         "max_displacement_m": d_pos, "min_displacement_m": d_neg,
         "force_at_max_N": f_pos, "force_at_min_N": f_neg,
         "effective_stiffness_N_m": k_eff,
-        "effective_period_s": 2.0 * math.pi * math.sqrt(weight(params) / GRAVITY / k_eff),
+        "effective_period_s": effective_period(params, k_eff),
         "loop_energy_J": e_loop,
         "loop_window_s_index": [start, end],
         "effective_damping": beta,

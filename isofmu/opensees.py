@@ -24,6 +24,8 @@ import sys
 from importlib.util import find_spec
 from pathlib import Path
 
+from .fmu.bearings import GRAVITY  # standard gravity, declared once
+
 #: the line before a child's JSON answer (what OpenSees prints goes before it)
 MARKER = "--- isofmu.opensees result ---"
 
@@ -31,8 +33,6 @@ MARKER = "--- isofmu.opensees result ---"
 LINEAR = None
 
 
-#: standard gravity (m/s2), for the weight the sliding bearings carry (as the laws define it)
-G = 9.80665
 
 
 def bearing_materials(p, law):
@@ -50,7 +50,7 @@ def bearing_materials(p, law):
 
     W = (m_e + m_s + m_b) g; the sliders need a finite stick stiffness (OpenSees has no rigid
     stick)."""
-    W = (p["equipment.mass"] + p["structure.mass"] + p["base.mass"]) * G
+    W = (p["equipment.mass"] + p["structure.mass"] + p["base.mass"]) * GRAVITY
     c_b = p["bearing.damping"]
     if law == "bouc-wen":
         n, d_y = p["bearing.bouc_wen_n"], p["bearing.yield_force"] / p["bearing.stiffness"]

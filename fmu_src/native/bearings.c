@@ -9,22 +9,17 @@
 #include <stdio.h>
 #include <string.h>
 
-#define GRAVITY 9.80665       /* standard gravity (bearings.py's GRAVITY) */
-#define DEGREE 30             /* Taylor degree of a segment's trajectory */
-#define EVENT_TOL 1e-12       /* event location, as a fraction of the communication step */
-#define MAX_EVENTS 200        /* events within one substep beyond this: chatter, discarded */
+/* bearings.py's constants, from the generated interface.h (isofmu.build) */
+#define GRAVITY BEARING_GRAVITY
+#define DEGREE BEARING_DEGREE       /* Taylor degree of a segment's trajectory */
+#define EVENT_TOL BEARING_EVENT_TOL /* event location, as a fraction of the communication step */
+#define MAX_EVENTS BEARING_MAX_EVENTS /* events in one substep beyond this: chatter, discarded */
 #define NW BEARING_NW
 #define XB 2
 #define VB 5
-/* Bouc-Wen (bearings.py's BoucWen): Newton iterations and tolerance (of z_max); RK4 substeps
- * halved while they move z by more than BW_SPLIT z_max, cross v_b = 0 or z = 0, or are too
- * long for z's stiffness, to depth BW_DEPTH; RK4 substeps per 1 / rho */
-#define BW_ITERATIONS 50
-#define BW_TOL 1e-15
-#define BW_SPLIT 0.05
-#define BW_DEPTH 12
-#define BW_RHO_STEPS 4
-#define BW_RATE 0.5  /* a substep longer than this over z's stiffness n |v_b| A / z_max */
+/* Bouc-Wen (bearings.py's BoucWen; BW_* in interface.h): Newton iterations and tolerance;
+ * RK4 substeps halved while they move z by more than BW_SPLIT z_max, cross v_b = 0 or z = 0,
+ * or are too long for z's stiffness, to depth BW_DEPTH; RK4 substeps per 1 / rho */
 
 static const int XP = VR_BEARING_PLASTIC_DISPLACEMENT - VR_FIRST_OUTPUT;
 static const int MODE = VR_BEARING_SLIP_STATE - VR_FIRST_OUTPUT;

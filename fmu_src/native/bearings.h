@@ -22,9 +22,8 @@
 #define BEARING_SLIDING 3
 #define BEARING_PENDULUM 4
 #define BEARING_BOUC_WEN 5
-/* event-detection substeps in one communication step at most (bearings.py's MAX_SUBSTEPS) */
-#define BEARING_MAX_SUBSTEPS 1000000
-#define BEARING_MAX_SUBSTEPS_TEXT "1000000"
+/* BEARING_GRAVITY, _DEGREE, _EVENT_TOL, _MAX_EVENTS, _MAX_SUBSTEPS (and its _TEXT) and the
+ * Bouc-Wen BW_* constants are bearings.py's, written into interface.h by isofmu.build */
 
 /* One law on the structure of one parameter set (independent of the step size). */
 typedef struct {
