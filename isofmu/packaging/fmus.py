@@ -31,6 +31,8 @@ NATIVE_CO_SIMULATION = {
     "canRunAsynchronuously": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
     "canNotUseMemoryManagementFunctions": "false", "canGetAndSetFMUstate": "true",
     "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"}
+#: the native source's (fmu_src/native/source.c): no inputs, so nothing to interpolate
+NATIVE_SOURCE_CO_SIMULATION = {**NATIVE_CO_SIMULATION, "canInterpolateInputs": "false"}
 #: the C rooms of the native kernel (fmu_src/native/, each a .c and its .h; includes point
 #: down this list): the native FMU is them and its FMI face (shipped in its sources/ as well),
 #: the engine library (dist/isofmu_engine.so, host tools through ctypes) them and engine.c
@@ -39,6 +41,9 @@ NATIVE_SOURCES = tuple(f"{room}.c" for room in KERNEL_ROOMS) + ("fmi2Functions.c
 NATIVE_HEADERS = tuple(f"{room}.h" for room in KERNEL_ROOMS)
 ENGINE_SOURCES = tuple(f"{room}.c" for room in KERNEL_ROOMS) + ("engine.c",)
 ENGINE_HEADERS = NATIVE_HEADERS + ("engine.h",)
+#: the native ground-motion source: the sampler's C twin, its FMI face, the shared messages
+SOURCE_NATIVE_SOURCES = ("messages.c", "sampler.c", "source.c")
+SOURCE_NATIVE_HEADERS = ("messages.h", "sampler.h")
 #: the engine library's file name on linux64, in dist/ or a wheel's isofmu/engine/lib/
 ENGINE_LIBRARY = "isofmu_engine.so"
 
@@ -73,6 +78,11 @@ class FmuDescription:
     extras: object = field(default=None, compare=False)  # -> (resources, facts, experiment)
     flavour: str = "pythonfmu"   # or "native": C sources compiled into the binary
     identifier: str = None       # the model identifier, if not the interface's MODEL_NAME
+    #: native: the C files of fmu_src/native/ compiled into the binary (and shipped in
+    #: sources/), the headers beside them, the CoSimulation capability flags
+    c_sources: tuple = NATIVE_SOURCES
+    c_headers: tuple = NATIVE_HEADERS
+    capabilities: dict = field(default=None, compare=False)
 
     @property
     def table(self):
@@ -96,7 +106,7 @@ class FmuDescription:
         """Every file the FMU is made from: its modules, its documentation template, its data
         and the build code itself (a change of any gives a new GUID)."""
         here = Path(__file__).resolve().parent
-        native = ([paths.FMU_SRC / "native" / n for n in NATIVE_SOURCES + NATIVE_HEADERS]
+        native = ([paths.FMU_SRC / "native" / n for n in self.c_sources + self.c_headers]
                   + [here / "c_header.py"] if self.flavour == "native" else [])
         return (native + [paths.FMU_SRC / f"{m}.py" for m in self.module_names()] +
                 [paths.FMU_SRC / "documentation" / self.documentation] +
@@ -152,4 +162,12 @@ NATIVE = FmuDescription(
     guid_namespace=uuid.UUID("b6f1c0de-2a7d-4e55-9a0b-6c3d8e4f1a27"),
     flavour="native", identifier="IsolatedStructureEquipmentNative")
 
-FMUS = {d.key: d for d in (STRUCTURE, SOURCE, NATIVE)}
+NATIVE_SOURCE = FmuDescription(
+    key="native_source", interface="ground_motion_interface", glue=None,
+    documentation="ground_motion_native.html.in",
+    guid_namespace=uuid.UUID("3f8a1c2e-7b64-4d19-a2e5-9c0d4b6f8e31"),
+    data_files=(paths.ELCENTRO,), extras=_source_extras, flavour="native",
+    identifier="GroundMotionSourceNative", c_sources=SOURCE_NATIVE_SOURCES,
+    c_headers=SOURCE_NATIVE_HEADERS, capabilities=NATIVE_SOURCE_CO_SIMULATION)
+
+FMUS = {d.key: d for d in (STRUCTURE, SOURCE, NATIVE, NATIVE_SOURCE)}
