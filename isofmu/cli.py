@@ -389,11 +389,16 @@ SYSTEM_PRINTED_OUTPUTS = ("structure.acceleration", "equipment.acceleration",
 
 def _system(args):
     """Write the SSP (building the FMUs if needed), optionally copy its SSD and run it."""
-    if args.run == "libcosim":
+    if args.update_copy and args.pythonfmu:
+        return _error("--update-copy copies the native system's description (the one kept in "
+                      "scenarios/system/): drop --pythonfmu")
+    if args.run in ("libcosim", "ecos"):
+        module, package = {"libcosim": ("libcosimpy", "libcosimpy"),
+                           "ecos": ("ecospy", "ecospy")}[args.run]
         try:
-            import libcosimpy  # noqa: F401  (system.run_libcosim imports it lazily)
-        except ImportError as err:
-            return _error(f"--run libcosim needs libcosimpy (pip install libcosimpy): {err}")
+            __import__(module)  # (system.run_libcosim / run_ecos import it lazily)
+        except (ImportError, OSError) as err:  # ecospy's library needs libtbb.so.12
+            return _error(f"--run {args.run} needs {package} (pip install {package}): {err}")
     _, code = _carry_out(lambda: _write_and_run_system(args), f"--out {args.out}",
                          writing="the system")
     return code or 0
@@ -404,7 +409,7 @@ def _write_and_run_system(args):
     from .interop import system
     from .results.output import atomic
     from .results.stats import peak
-    ssp = system.write_ssp(args.out)
+    ssp = system.write_ssp(args.out, flavour="pythonfmu" if args.pythonfmu else "native")
     print(f"wrote {ssp}")
     if args.update_copy:
         with zipfile.ZipFile(ssp) as z:
@@ -415,7 +420,9 @@ def _write_and_run_system(args):
         from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
         log_output_level(CosimLogLevel.WARNING)  # libcosim's default is debug
     if args.run:
-        series = system.run_libcosim(ssp)[0] if args.run == "libcosim" else system.run_fmpy(ssp)
+        series = {"libcosim": lambda: system.run_libcosim(ssp)[0],
+                  "ecos": lambda: system.run_ecos(ssp)[0],
+                  "fmpy": lambda: system.run_fmpy(ssp)}[args.run]()
         t = series["time"]
         for name in SYSTEM_PRINTED_OUTPUTS:
             value, at = peak(t, series[f"{system.STRUCTURE}.{name}"])
@@ -547,13 +554,17 @@ def main(argv=None):
                                                              "fixed_base=true")
     p.set_defaults(func=_modal)
     p = sub.add_parser("system", help="write the SSP system isolated_building.ssp (El Centro "
-                       "source -> the FMU); --run runs it with libcosim or fmpy")
+                       "source -> the FMU, both native: no Python needed); --run runs it with "
+                       "libcosim, Ecos or fmpy")
     from . import paths
     from .interop import system  # standard library only at import
     p.add_argument("--out", default=str(paths.dist()),
                    help=f"folder for {system.SSP_NAME} (default {paths.dist()})")
-    p.add_argument("--run", choices=("libcosim", "fmpy"),
+    p.add_argument("--run", choices=("libcosim", "ecos", "fmpy"),
                    help="also run it with this host and print the structure's peaks")
+    p.add_argument("--pythonfmu", action="store_true",
+                   help="the pythonfmu FMUs instead of the native ones (a host then needs "
+                        "Python)")
     p.add_argument("--update-copy", action="store_true",
                    help=f"also copy its {system.SSD_NAME} to scenarios/system/")
     p.set_defaults(func=_system)

@@ -102,6 +102,20 @@ def source_fmu(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def native_source_fmu(tmp_path_factory):
+    """GroundMotionSourceNative.fmu (C99, the sampler's twin), built once in a separate process
+    with fmpy validate and VDMCheck2 where java is installed. (path, the build's stderr)"""
+    assert shutil.which("gcc"), "the native source FMU needs gcc"
+    from isofmu.packaging.fmus import NATIVE_SOURCE
+    dest = tmp_path_factory.mktemp("native_source") / f"{NATIVE_SOURCE.model_name}.fmu"
+    run = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--only", "native_source",
+                          "--vdmcheck", "--dest", str(dest)],
+                         cwd=ROOT, capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout + run.stderr
+    return dest, run.stderr
+
+
+@pytest.fixture(scope="session")
 def elcentro():
     """The shipped El Centro 1940 NS record as it is: (time, acceleration in m/s2)."""
     data = np.loadtxt(ELCENTRO, delimiter=",", skiprows=1)

@@ -4,8 +4,11 @@ inputs of the same names of IsolatedStructureEquipment (a first-order hold of th
 ``isofmu run`` gives it), and two hosts that run it.
 
 ``write_ssp(dir)`` writes ``<dir>/isolated_building.ssp``: a zip holding ``SystemStructure.ssd``
-and ``resources/GroundMotionSource.fmu``, ``resources/IsolatedStructureEquipment.fmu``. The SSD
-holds, as SSP 1.0 prescribes and as libcosim's SSP loader reads them:
+and the two FMUs under their model identifiers, by default the native ones (no Python needed:
+``resources/GroundMotionSourceNative.fmu``, ``resources/IsolatedStructureEquipmentNative.fmu``),
+with ``flavour="pythonfmu"`` the pythonfmu ones (``GroundMotionSource.fmu``,
+``IsolatedStructureEquipment.fmu``). The SSD holds, as SSP 1.0 prescribes and as libcosim's SSP
+loader reads them:
 
 * the two components with typed connectors (``<ssc:Real unit=.../>``; libcosim requires the
   type): the source's outputs, the structure's inputs and all its outputs;
@@ -16,9 +19,13 @@ holds, as SSP 1.0 prescribes and as libcosim's SSP loader reads them:
   Table 22.2 parameters, ``fixed_base`` = false, ``integrator`` = 1 (exact);
 * the units, and a DefaultExperiment 0 .. 53.76 s with the step 0.02 s in libcosim's
   annotation (``com.opensimulationplatform``: ``osp:FixedStepAlgorithm baseStepSize``); SSP 1.0
-  has no standard place for a step size.
+  has no standard place for a step size;
+* OMSimulator's annotation on ``ssd:System`` (``org.openmodelica``: ``oms:SimulationInformation``
+  with ``oms:FixedStepMaster description="oms-ma" stepSize``): OMSimulator takes the system's type
+  (a weakly coupled co-simulation system) only from it, and without it fails with "[NewSystem]
+  internal error".
 
-Hosts (both Jacobi: every component steps from t_n with the inputs set from outputs at t_n):
+Hosts (all Jacobi: every component steps from t_n with the inputs set from outputs at t_n):
 
 * ``run_libcosim``: libcosim's SSP loader (``CosimExecution.from_ssp_file``) reads the whole
   file: components, connection, parameter sets, step. Parameters it cannot apply are only
@@ -34,6 +41,11 @@ Hosts (both Jacobi: every component steps from t_n with the inputs set from outp
   (0 here: the record starts at rest) nor its first slope (-0.7 m/s3): its response differs
   from ``isofmu run``'s by the response to that first 0.02 s segment (about 2e-4 of the peaks
   of El Centro). libcosim initialises the connections and matches ``isofmu run`` bit for bit.
+* ``run_fmpy_jacobi``: the FMUs of the file through fmpy's FMU2Slave, wired by the SSD's
+  connections and parameter bindings by a master written here, which (as libcosim) sets every
+  connected input from its output at the start before the first step: ``isofmu run``'s inputs.
+* ``run_ecos``: the Ecos engine (ecospy) from the file (components, connections, the parameter set
+  by its name ``PARAMETER_SET``, the step given).
 """
 
 import zipfile
@@ -52,7 +64,9 @@ SSD_NAME = "SystemStructure.ssd"
 SCENARIO_COPY = paths.SCENARIOS / "system" / SSD_NAME
 SYSTEM_NAME = "isolated_building"
 SOURCE, STRUCTURE = "ground", "building"  # component (instance) names
-SOURCE_FMU, STRUCTURE_FMU = (f"{d.model_name}.fmu" for d in (fmus.SOURCE, fmus.STRUCTURE))
+#: the FMUs of each flavour (``write_ssp``'s default: the native ones, no Python needed)
+FLAVOURS = {"native": (fmus.NATIVE_SOURCE, fmus.NATIVE),
+            "pythonfmu": (fmus.SOURCE, fmus.STRUCTURE)}
 HANDBOOK_PGA = 3.4155  # m/s2 (341.55 gal, sec. 22.3.4)
 #: the source's outputs wired to the structure's inputs of the same name: the record's value
 #: and its slope over the coming step (a first-order hold, as ``isofmu run`` gives it)
@@ -67,8 +81,14 @@ START, STOP, STEP = (interface.DEFAULT_EXPERIMENT[k] for k in ("startTime", "sto
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+      "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
 OSP_ANNOTATION = "com.opensimulationplatform"
+#: OMSimulator's vendor annotation (OMSimulatorLib/ssd/Tags.cpp: annotation_type; it matches the
+#: prefixed names ssd:, ssc:, oms: literally, so the prefixes are these); "oms-ma" is its
+#: fixed-step master for weakly coupled (co-simulation) systems
+OMS_ANNOTATION = "org.openmodelica"
+OMS_MASTER = "oms-ma"
 
 
 def _q(tag):
@@ -94,6 +114,11 @@ def structure_parameters():
 # ----------------------------------------------------------------------------------------------
 # The system structure description
 # ----------------------------------------------------------------------------------------------
+
+def model_identifier(fmu):
+    """The FMU's co-simulation model identifier: its file name in the SSP's resources/."""
+    return model_description(fmu).find("CoSimulation").get("modelIdentifier")
+
 
 def _interface(fmu):
     """(variables [(name, causality, type, unit)], unit definitions {name: exponents})."""
@@ -152,10 +177,11 @@ def system_structure(source_fmu, structure_fmu, scale=None, start=START, stop=ST
     system = ET.SubElement(root, _q("ssd:System"), name=SYSTEM_NAME,
                            description="ground motion source -> isolated structure")
     elements = ET.SubElement(system, _q("ssd:Elements"))
-    _component(elements, SOURCE, f"resources/{SOURCE_FMU}", src_conn,
+    _component(elements, SOURCE, f"resources/{model_identifier(source_fmu)}.fmu", src_conn,
                (PARAMETER_SET, [("scale", "Real", scale)]),
                "El Centro 1940 NS accelerogram, scaled to the Handbook's PGA 3.4155 m/s2")
-    _component(elements, STRUCTURE, f"resources/{STRUCTURE_FMU}", str_conn,
+    _component(elements, STRUCTURE, f"resources/{model_identifier(structure_fmu)}.fmu",
+               str_conn,
                (PARAMETER_SET, structure_parameters()),
                "Equipment on a superstructure on a base mat on elastomeric bearings "
                "(Table 22.2 parameters, exact integrator)")
@@ -163,6 +189,12 @@ def system_structure(source_fmu, structure_fmu, scale=None, start=START, stop=ST
     for name in CONNECTED:
         ET.SubElement(connections, _q("ssd:Connection"), startElement=SOURCE,
                       startConnector=name, endElement=STRUCTURE, endConnector=name)
+    # OMSimulator's system type and master (SSP 1.0: ssd:Annotations is the System's last child)
+    oms = ET.SubElement(ET.SubElement(ET.SubElement(system, _q("ssd:Annotations")),
+                                      _q("ssc:Annotation"), type=OMS_ANNOTATION),
+                        _q("oms:Annotations"))
+    ET.SubElement(ET.SubElement(oms, _q("oms:SimulationInformation")),
+                  _q("oms:FixedStepMaster"), description=OMS_MASTER, stepSize=repr(float(step)))
 
     used = sorted({u for *_, u in src_conn + str_conn if u})
     defs = {**src_units, **str_units}
@@ -181,12 +213,14 @@ def system_structure(source_fmu, structure_fmu, scale=None, start=START, stop=ST
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def write_ssp(directory, source_fmu=None, structure_fmu=None, scale=None):
-    """Write ``<directory>/isolated_building.ssp``; builds the FMUs into dist/ (in a separate
-    process) when they are not given and are missing or stale. Returns the path."""
+def write_ssp(directory, source_fmu=None, structure_fmu=None, scale=None, flavour="native"):
+    """Write ``<directory>/isolated_building.ssp`` of the FMUs given, else of the ``flavour``'s
+    (a key of FLAVOURS) built into dist/ (in a separate process) when missing or stale. Returns
+    the path."""
     from ..packaging.build import ensure_built
-    source_fmu = Path(source_fmu) if source_fmu else ensure_built(fmus.SOURCE)
-    structure_fmu = Path(structure_fmu) if structure_fmu else ensure_built(fmus.STRUCTURE)
+    source, structure = FLAVOURS[flavour]
+    source_fmu = Path(source_fmu) if source_fmu else ensure_built(source)
+    structure_fmu = Path(structure_fmu) if structure_fmu else ensure_built(structure)
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     ssd = system_structure(source_fmu, structure_fmu, scale)
@@ -194,8 +228,8 @@ def write_ssp(directory, source_fmu=None, structure_fmu=None, scale=None):
     def write(tmp):
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr(SSD_NAME, ssd)
-            z.write(source_fmu, f"resources/{SOURCE_FMU}")
-            z.write(structure_fmu, f"resources/{STRUCTURE_FMU}")
+            z.write(source_fmu, f"resources/{model_identifier(source_fmu)}.fmu")
+            z.write(structure_fmu, f"resources/{model_identifier(structure_fmu)}.fmu")
     return atomic(directory / SSP_NAME, write)
 
 
@@ -317,3 +351,106 @@ def run_libcosim(ssp, values=()):
     finals = {name: last.last_real_values(refs[name][0], [refs[name][1]])[0] for name in values}
     del series, last, execution  # tear down (fmi2Terminate, fmi2FreeInstance) here
     return out, finals
+
+
+def run_ecos(ssp, values=()):
+    """Run the SSP with the Ecos engine (ecospy): components, connections and the parameter set
+    ``PARAMETER_SET`` from the file, the step from its DefaultExperiment annotation. Returns
+    ({'time': t_0..t_N, '<component>.<connector>': values} of every output connector (t_0: after
+    initialisation), {'<component>.<variable>': value at the end} for the names in ``values``).
+    Ecos's time is a sum of steps (53.760000000002805 s after 2688 steps of 0.02 s): the time
+    column is t_0 + n h."""
+    import numpy as np
+    from ecospy import EcosSimulation, SimulationListener
+    start, stop, step = default_experiment(ssp)
+    n = int(round((stop - start) / step))
+    names = output_connectors(ssp)
+    ids = [name.replace(".", "::", 1) for name in names]  # Ecos: <instance>::<variable>
+    sim = EcosSimulation(step_size=step, ssp_path=str(ssp))
+    rows = []
+
+    class Recorder(SimulationListener):
+        def post(self, info):
+            rows.append([sim.get_real(i) for i in ids])
+
+    try:
+        sim.add_listener("isofmu", Recorder())
+        if not sim.init(start, PARAMETER_SET):
+            raise RuntimeError(f"Ecos: initialisation of {ssp} failed")
+        rows.append([sim.get_real(i) for i in ids])
+        sim.step(n)
+        if len(rows) != n + 1:
+            raise RuntimeError(f"Ecos made {len(rows) - 1} steps, expected {n}")
+        finals = {name: sim.get_real(name.replace(".", "::", 1)) for name in values}
+        sim.terminate()
+    finally:
+        sim.free()
+    data = np.array(rows)
+    out = {"time": start + step * np.arange(n + 1)}
+    out.update({name: data[:, j] for j, name in enumerate(names)})
+    return out, finals
+
+
+def run_fmpy_jacobi(ssp):
+    """Run the SSP's FMUs through fmpy's FMU2Slave with a fixed-step Jacobi master written here
+    from the SSD (components, connections, parameter bindings, times): as libcosim and Ecos do,
+    and unlike fmpy's simulate_ssp, every connected input is set from its output after
+    initialisation, before the first step. Returns {'time': t_0..t_N, '<component>.<connector>':
+    values} of every output connector."""
+    import tempfile
+    import numpy as np
+    import fmpy
+    from fmpy.fmi2 import FMU2Slave
+    start, stop, step = default_experiment(ssp)
+    n = int(round((stop - start) / step))
+    root = read_ssd(ssp)
+    params = {}
+    for p in fmpy_parameter_set(ssp).parameters:
+        comp, name = p.name.split(".", 1)
+        params.setdefault(comp, []).append((name, p.type, p.value))
+    names = output_connectors(ssp)
+    with tempfile.TemporaryDirectory(prefix="isofmu_ssp_") as tmp:
+        with zipfile.ZipFile(ssp) as z:
+            z.extractall(tmp)
+        slaves, refs = {}, {}
+        try:
+            for comp in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NS):
+                path = str(Path(tmp) / comp.get("source"))
+                md = fmpy.read_model_description(path)
+                unzipped = fmpy.extract(path, str(Path(tmp) / f"unzipped_{comp.get('name')}"))
+                slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                                  modelIdentifier=md.coSimulation.modelIdentifier,
+                                  instanceName=comp.get("name"))
+                slaves[comp.get("name")] = slave
+                refs.update({f"{comp.get('name')}.{v.name}": v.valueReference
+                             for v in md.modelVariables})
+                slave.instantiate()
+                slave.setupExperiment(startTime=start)
+                slave.enterInitializationMode()
+                setter = {"Real": slave.setReal, "Integer": slave.setInteger,
+                          "Boolean": slave.setBoolean}
+                for name, kind, value in params.get(comp.get("name"), []):
+                    setter[kind]([refs[f"{comp.get('name')}.{name}"]], [value])
+                slave.exitInitializationMode()
+            wires = [(c.get("startElement"), refs[f"{c.get('startElement')}."
+                                                 f"{c.get('startConnector')}"],
+                      c.get("endElement"), refs[f"{c.get('endElement')}.{c.get('endConnector')}"])
+                     for c in root.iterfind("ssd:System/ssd:Connections/ssd:Connection", NS)]
+            observed = [(name.split(".", 1)[0], refs[name]) for name in names]
+            rows = np.empty((n + 1, len(names)))
+            for k in range(n + 1):
+                for src, out_vr, dst, in_vr in wires:  # outputs at t_k -> inputs over the step
+                    slaves[dst].setReal([in_vr], slaves[src].getReal([out_vr]))
+                rows[k] = [slaves[c].getReal([vr])[0] for c, vr in observed]
+                if k < n:
+                    for slave in slaves.values():
+                        slave.doStep(currentCommunicationPoint=start + k * step,
+                                     communicationStepSize=step)
+            for slave in slaves.values():
+                slave.terminate()
+        finally:
+            for slave in slaves.values():
+                slave.freeInstance()  # (and unloads the library)
+    out = {"time": start + step * np.arange(n + 1)}
+    out.update({name: rows[:, j] for j, name in enumerate(names)})
+    return out

@@ -3,15 +3,19 @@ driven by a second FMU (GroundMotionSource) instead of by a master that feeds th
 
 The system (isofmu.interop.system: the source's ground_acceleration and its slope -> the building's
 inputs of the same names, a first-order hold; the source's scale set to the Handbook's PGA by the
-SSP's parameter set) runs in two SSP hosts. libcosim's SSP loader reproduces ``isofmu run``'s
-"isolated" case of scenarios/elcentro_isolated_vs_fixed.toml to 1e-9 of each output's peak
-(measured: bit for bit). fmpy's simulate_ssp starts every input at 0 instead of the connected
-output's value, so its first step sees no slope; it reproduces the FMU driven with isofmu run's
-inputs but that first row, to 1e-9.
+SSP's parameter set) is written by default of the two native FMUs (no Python anywhere), with the
+pythonfmu FMUs as an option. The native system carries OMSimulator's annotation and runs in
+libcosim's SSP loader, the Ecos engine and a Jacobi master on fmpy's FMU2Slave: each reproduces
+``isofmu run``'s "isolated" case of scenarios/elcentro_isolated_vs_fixed.toml to 1e-9 of each
+output's peak (measured: bit for bit, and the three hosts bit for bit alike). The pythonfmu system
+runs in libcosim (likewise) and fmpy's simulate_ssp, which starts every input at 0 instead of the
+connected output's value, so its first step sees no slope; it reproduces the FMU driven with
+isofmu run's inputs but that first row, to 1e-9.
 """
 
 import json
 import zipfile
+from xml.etree import ElementTree as ET
 
 import numpy as np
 import pytest
@@ -84,13 +88,21 @@ def agreement(got, rows, outputs=OUTPUTS):
 # -- the system structure ----------------------------------------------------------------------
 
 def test_ssp_layout_and_the_copy_in_scenarios_is_current(ssp):
+    """The pythonfmu option's SSD is the native one's (kept in scenarios/system/) but for the
+    two FMU file names."""
     from fmpy.ssp.ssd import read_ssd
     with zipfile.ZipFile(ssp) as z:
         assert sorted(z.namelist()) == ["SystemStructure.ssd",
                                         "resources/GroundMotionSource.fmu",
                                         "resources/IsolatedStructureEquipment.fmu"]
         ssd = z.read("SystemStructure.ssd")
-    assert ssd == system.SCENARIO_COPY.read_bytes(), \
+    copy = system.SCENARIO_COPY.read_bytes()
+    for native, python in ((b"GroundMotionSourceNative.fmu", b"GroundMotionSource.fmu"),
+                           (b"IsolatedStructureEquipmentNative.fmu",
+                            b"IsolatedStructureEquipment.fmu")):
+        assert copy.count(b'source="resources/' + native + b'"') == 1
+        copy = copy.replace(b"resources/" + native, b"resources/" + python)
+    assert ssd == copy, \
         "scenarios/system/SystemStructure.ssd is stale: isofmu system --update-copy"
     read_ssd(str(ssp), validate=True)  # fmpy validates against the SSP 1.0 schema
     assert system.default_experiment(ssp) == (0.0, 53.76, 0.02)
@@ -183,7 +195,8 @@ def test_the_native_fmu_in_the_system_matches_the_scenario_runner(native_ssp, sc
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     with zipfile.ZipFile(native_ssp) as z:
         assert b"IsolatedStructureEquipmentNative" in z.read(
-            "resources/IsolatedStructureEquipment.fmu")
+            "resources/IsolatedStructureEquipmentNative.fmu")
+        assert "resources/GroundMotionSource.fmu" in z.namelist()
     log_output_level(CosimLogLevel.WARNING)
     rows, _ = scenario_run
     got, _ = system.run_libcosim(native_ssp, values=["building.bearing.stiffness"])
@@ -195,3 +208,138 @@ def test_the_native_fmu_in_the_system_matches_the_scenario_runner(native_ssp, sc
     expected = np.column_stack([rows[1:, 0], fmpy_inputs_run[1:]])
     errors = agreement(got, expected)
     assert max(errors.values()) <= RTOL, errors
+
+
+# -- the Python-free system: both FMUs native (isofmu system's default) ---------------------------
+
+NATIVE_NAMES = ["SystemStructure.ssd", "resources/GroundMotionSourceNative.fmu",
+                "resources/IsolatedStructureEquipmentNative.fmu"]
+
+
+@pytest.fixture(scope="module")
+def python_free_ssp(native_source_fmu, native_fmu_path, tmp_path_factory):
+    return system.write_ssp(tmp_path_factory.mktemp("python_free_ssp"), native_source_fmu[0],
+                            native_fmu_path)
+
+
+@pytest.fixture(scope="module")
+def host_runs(python_free_ssp):
+    """{host: (series t_0..t_N, final values)} of the native system in libcosim, Ecos and the
+    Jacobi master on fmpy."""
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    log_output_level(CosimLogLevel.WARNING)
+    finals = ["ground.scale", "ground.peak_ground_acceleration", "building.bearing.stiffness"]
+    return {"libcosim": system.run_libcosim(python_free_ssp, values=finals),
+            "ecos": system.run_ecos(python_free_ssp, values=finals),
+            "fmpy": (system.run_fmpy_jacobi(python_free_ssp), None)}
+
+
+def test_the_python_free_ssp_carries_the_omsimulator_annotation(python_free_ssp):
+    """OMSimulator reads a system's type only from its org.openmodelica annotation on ssd:System
+    (OMSimulatorLib Model::getSystemType; without it: "[NewSystem] internal error"), matching
+    the prefixed names ssd:/ssc:/oms: literally. The SSD is the copy kept in scenarios/system/
+    and valid SSP 1.0; no FMU inside holds Python."""
+    from fmpy.ssp.ssd import read_ssd
+    with zipfile.ZipFile(python_free_ssp) as z:
+        assert sorted(z.namelist()) == NATIVE_NAMES
+        ssd = z.read("SystemStructure.ssd")
+        for name in NATIVE_NAMES[1:]:
+            with zipfile.ZipFile(z.open(name)) as fmu:
+                assert not any(n.endswith(".py") for n in fmu.namelist()), name
+    assert ssd == system.SCENARIO_COPY.read_bytes(), \
+        "scenarios/system/SystemStructure.ssd is stale: isofmu system --update-copy"
+    read_ssd(str(python_free_ssp), validate=True)  # the SSP 1.0 schema (fmpy)
+    root = ET.fromstring(ssd)
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+          "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/"
+                 "oms.xsd"}
+    sys_el = root.find("ssd:System", ns)
+    assert sys_el[-1].tag == f"{{{ns['ssd']}}}Annotations"  # SSP 1.0: the System's last child
+    annotations = sys_el.findall("ssd:Annotations/ssc:Annotation", ns)
+    assert [a.get("type") for a in annotations] == ["org.openmodelica"]
+    masters = annotations[0].findall("oms:Annotations/oms:SimulationInformation/*", ns)
+    assert [(m.tag, m.attrib) for m in masters] == [
+        (f"{{{ns['oms']}}}FixedStepMaster", {"description": "oms-ma", "stepSize": "0.02"})]
+    for literal in (b"<ssd:System ", b"<ssd:Annotations>", b'<ssc:Annotation type="org.openmodelica">',
+                    b"<oms:Annotations>", b"<oms:SimulationInformation>",
+                    b'<oms:FixedStepMaster description="oms-ma" stepSize="0.02"'):
+        assert literal in ssd, literal
+    assert system.default_experiment(python_free_ssp) == (0.0, 53.76, 0.02)  # libcosim's step
+
+
+@pytest.mark.parametrize("host", ["libcosim", "ecos", "fmpy"])
+def test_the_python_free_ssp_runs_as_isofmu_run(host, host_runs, scenario_run, ground_input):
+    """Every host initialises the connections (the source's value and slope at t_0) and steps
+    Jacobi: isofmu run's isolated case to 1e-9 of each output's peak, its peaks at its times."""
+    rows, summary = scenario_run
+    got, finals = host_runs[host]
+    if finals is not None:
+        assert finals == {"ground.scale": HANDBOOK_PGA / 3.417,
+                          "ground.peak_ground_acceleration": HANDBOOK_PGA,
+                          "building.bearing.stiffness": TABLE_22_2["bearing.stiffness"]}
+    assert np.allclose(got["time"], rows[:, 0], rtol=0, atol=1e-12)  # t_0 .. t_N
+    errors = agreement(got, rows)
+    assert max(errors.values()) <= RTOL, errors
+    g = got[f"{system.SOURCE}.ground_acceleration"]
+    assert np.max(np.abs(g[:-1] - ground_input)) <= 1e-12 * HANDBOOK_PGA
+    for name in OUTPUTS:
+        y = got[f"{system.STRUCTURE}.{name}"]
+        peak = summary["cases"]["isolated"]["peaks"][name]
+        i = int(np.argmax(np.abs(y)))
+        assert abs(abs(y[i]) - peak["peak"]) <= RTOL * peak["peak"]
+        assert got["time"][i] == pytest.approx(peak["time_s"], abs=1e-9)
+
+
+def test_the_three_hosts_agree_bit_for_bit(host_runs, python_free_ssp):
+    """They send the same inputs (Ecos's summed time still hits the record's samples: the
+    sampler snaps to 1e-9 of a sample interval), so every connector is the same number."""
+    series = {host: run[0] for host, run in host_runs.items()}
+    for name in system.output_connectors(python_free_ssp):
+        assert np.array_equal(series["ecos"][name], series["libcosim"][name]), name
+        assert np.array_equal(series["fmpy"][name], series["libcosim"][name]), name
+
+
+def test_fmpy_simulate_ssp_runs_the_python_free_ssp_but_for_its_first_step(python_free_ssp,
+                                                                          scenario_run,
+                                                                          fmpy_inputs_run):
+    """fmpy's own SSP master on the native system: the structure driven by isofmu run's inputs
+    with the first step's set to 0, to 1e-9 (what it gives on the pythonfmu system)."""
+    rows, _ = scenario_run
+    got = system.run_fmpy(python_free_ssp)
+    expected = np.column_stack([rows[1:, 0], fmpy_inputs_run[1:]])
+    errors = agreement(got, expected)
+    assert max(errors.values()) <= RTOL, errors
+
+
+def test_isofmu_system_writes_the_python_free_ssp_by_default(tmp_path, scenario_run):
+    """``isofmu system`` builds the native FMUs (into $ISOFMU_DIST here) and writes their SSP;
+    ``--pythonfmu`` the pythonfmu one; ``--run ecos`` prints the peaks isofmu run finds."""
+    import os
+    import subprocess
+    import sys
+    from helpers import ROOT
+    env = {**os.environ, "ISOFMU_DIST": str(tmp_path / "dist")}
+    run = subprocess.run([sys.executable, "-m", "isofmu", "system", "--out", str(tmp_path / "n"),
+                          "--run", "ecos"], cwd=ROOT, env=env, capture_output=True, text=True,
+                         timeout=900)
+    assert run.returncode == 0, run.stderr
+    with zipfile.ZipFile(tmp_path / "n" / system.SSP_NAME) as z:
+        assert sorted(z.namelist()) == NATIVE_NAMES
+    peaks = scenario_run[1]["cases"]["isolated"]["peaks"]
+    for name in ("structure.acceleration", "equipment.acceleration", "base.displacement",
+                 "structure.base_shear"):
+        value, at = peaks[name]["peak"], peaks[name]["time_s"]
+        assert f"ecos: peak {name:24s} {value:12.5g} at {at:6.2f} s" in run.stdout, run.stdout
+    run = subprocess.run([sys.executable, "-m", "isofmu", "system", "--out", str(tmp_path / "p"),
+                          "--pythonfmu"], cwd=ROOT, env=env, capture_output=True, text=True,
+                         timeout=900)
+    assert run.returncode == 0, run.stderr
+    with zipfile.ZipFile(tmp_path / "p" / system.SSP_NAME) as z:
+        assert sorted(z.namelist()) == ["SystemStructure.ssd", "resources/GroundMotionSource.fmu",
+                                        "resources/IsolatedStructureEquipment.fmu"]
+    run = subprocess.run([sys.executable, "-m", "isofmu", "system", "--pythonfmu",
+                          "--update-copy", "--out", str(tmp_path / "q")], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 2 and run.stderr.count("\n") == 1, run.stderr
+    assert "drop --pythonfmu" in run.stderr and not (tmp_path / "q").exists()
