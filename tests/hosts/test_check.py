@@ -1,6 +1,6 @@
 """``isofmu check FMU…`` (isofmu.interop.check): every compliance check available here on any FMU.
 
-Our three FMUs pass every check (or skip it with a reason); deliberately broken copies fail the
+Our four FMUs pass every check (or skip it with a reason); deliberately broken copies fail the
 checks that should catch them, and the exit code is the number of failed checks; ``--junit``
 writes JUnit XML whose counts match the table; a bad argument exits 2 with one line.
 """
@@ -18,14 +18,15 @@ import pytest
 from helpers import ROOT
 from isofmu.interop import check as chk
 
-NAMES = ("IsolatedStructureEquipment", "GroundMotionSource", "IsolatedStructureEquipmentNative")
+NAMES = ("IsolatedStructureEquipment", "GroundMotionSource", "IsolatedStructureEquipmentNative",
+         "GroundMotionSourceNative")
 CHECKS = list(chk.CHECKS)
 ROW = re.compile(r"^(\S+\.fmu)\s{2,}(.+?)\s{2,}(passed|failed|skipped)\s{2,}(.*)$")
 
 
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
-    """The three FMUs, built once into a folder of their own (in a separate process)."""
+    """The four FMUs, built once into a folder of their own (in a separate process)."""
     assert shutil.which("gcc"), "gcc is needed for the native FMU and the C host"
     folder = tmp_path_factory.mktemp("check_fmus")
     subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--dest-dir", str(folder)],
@@ -83,7 +84,7 @@ def junit_counts(path):
                   "skipped": sum(c.find("skipped") is not None for c in cases)}
 
 
-def test_our_three_fmus_pass_every_check(fmus, env, tmp_path):
+def test_our_four_fmus_pass_every_check(fmus, env, tmp_path):
     junit = tmp_path / "check.xml"
     run, rows = isofmu_check(env, *fmus.values(), "--junit", junit)
     assert run.returncode == 0, run.stdout + run.stderr
@@ -99,11 +100,11 @@ def test_our_three_fmus_pass_every_check(fmus, env, tmp_path):
         status, detail = results[(f"{n}.fmu", "C smoke run")]
         assert status == "passed" and "10 steps of 0.02 s" in detail
         # libpython is preloaded for the pythonfmu FMUs only, and the detail says so
-        assert ("LD_PRELOAD=libpython" in detail) == (n != "IsolatedStructureEquipmentNative")
+        assert ("LD_PRELOAD=libpython" in detail) == (not n.endswith("Native"))
         vdm = results[(f"{n}.fmu", "VDMCheck2")]
         assert vdm[0] == ("passed" if vdmcheck_expected() == "run" else "skipped"), vdm
     root, counts = junit_counts(junit)
-    assert counts == {"tests": 12, "failures": 0,
+    assert counts == {"tests": 16, "failures": 0,
                       "skipped": sum(s == "skipped" for _, _, s, _ in rows)}
     assert {k: int(root.get(k)) for k in counts} == counts
     assert [s.get("name") for s in root.findall("testsuite")] == [f"{n}.fmu" for n in NAMES]
