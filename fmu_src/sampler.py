@@ -6,7 +6,9 @@ inputs from it too, so the SSP system (source FMU -> structure FMU) and ``isofmu
 structure the same numbers, bit for bit. Between samples the record is a line (first-order
 hold); ``slope_at`` gives that line's slope over the interval that starts at t, which is the
 structure FMU's ``ground_acceleration_slope`` for a communication step starting at t.
-Standard library only (ships inside the FMU).
+Standard library only (ships inside the FMU). Its C twin, operation for operation, is
+``native/sampler.c`` (the native GroundMotionSource; tests/fmu/test_native_source_fmu.py holds
+them bit for bit).
 """
 
 import json

@@ -10,7 +10,8 @@ The build cross-compiles the native FMU's C sources with Debian's gcc-mingw-w64-
   its peaks; they equal those of the linux64 binary driven by isofmu.engine.runner.FmuRunner with
   isofmu.inputs.motion.step_inputs(..., "linear") to 1e-12 relative;
 * without the cross compiler the build still makes a valid linux64 FMU and says on stderr, in
-  one line, that win64 was skipped.
+  one line, that win64 was skipped;
+* the native ground-motion source's DLL reads its record from a Windows resource URI under Wine.
 
 Skipped (with the reason) where the cross compiler or Wine is missing. The first Wine start
 initialises a fresh prefix (WINEPREFIX: a temporary folder), which takes several seconds.
@@ -223,3 +224,30 @@ def test_win64_under_wine_equals_linux64_on_el_centro(case, native_fmu, unzipped
     assert np.all(rel <= RTOL), dict(zip(OUTPUTS, rel))
     # the running peaks cover every substep: at least the communication points' maximum
     assert np.all(win[4:] >= win[:4])
+
+
+@needs_mingw
+@needs_wine
+def test_the_native_source_dll_reads_its_record_under_wine(native_source_fmu, win_host, wine_env,
+                                                           tmp_path):
+    """GroundMotionSourceNative's DLL finds resources/record.json from a Windows resource URI
+    (file:///Z:/...: source.c's record_path) and plays the whole record: initialisation and 2688
+    steps return fmi2OK. Without the record, initialisation fails with fmi2Error (exit 3): the
+    smoke run's success is the record read."""
+    path, _ = native_source_fmu
+    md = fmpy.read_model_description(str(path))
+    folder = tmp_path / "source"
+    with zipfile.ZipFile(path) as z:
+        z.extractall(folder)
+        assert "binaries/win64/GroundMotionSourceNative.dll" in z.namelist()
+    args = [WINE, str(win_host), "smoke", windows_path(folder), md.coSimulation.modelIdentifier,
+            md.guid, "0.0", repr(H), "2688"]
+    run = subprocess.run(args, env=wine_env, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, (run.stdout, run.stderr)
+    assert "call fmi2ExitInitializationMode: fmi2OK" in run.stdout
+    assert "call fmi2DoStep x2688: fmi2OK" in run.stdout
+    assert run.stdout.splitlines()[-1] == "host: unloaded cleanly"
+    (folder / "resources" / "record.json").unlink()
+    run = subprocess.run(args, env=wine_env, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 3, (run.stdout, run.stderr)
+    assert "call fmi2ExitInitializationMode: fmi2Error" in run.stdout
