@@ -1,7 +1,7 @@
 """The isolated building as one block of a system: an SSP 1.0 file (System Structure and
 Parameterization) in which GroundMotionSource's ground_acceleration and its slope drive the
 inputs of the same names of IsolatedStructureEquipment (a first-order hold of the record, as
-``isofmu run`` gives it), and two hosts that run it.
+``isofmu run`` gives it), and four hosts that run it (OMSimulator, by hand, a fifth).
 
 ``write_ssp(dir)`` writes ``<dir>/isolated_building.ssp``: a zip holding ``SystemStructure.ssd``
 and the two FMUs under their model identifiers, by default the native ones (no Python needed:

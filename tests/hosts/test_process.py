@@ -219,6 +219,22 @@ def test_system_run_libcosim_without_libcosimpy_is_one_line(tmp_path):
     assert run.stderr.count("\n") == 1 and "--run libcosim needs libcosimpy" in run.stderr
 
 
+def test_system_run_ecos_without_a_loadable_ecospy_is_one_line(tmp_path):
+    """ecospy's import fails without it, and with an OSError where its library's libtbb.so.12
+    is missing: one line, exit 2, nothing written."""
+    for stub in ("sys.modules['ecospy'] = None",
+                 "import builtins; real = builtins.__import__; builtins.__import__ = lambda n, "
+                 "*a, **k: (_ for _ in ()).throw(OSError('libtbb.so.12: cannot open shared "
+                 "object file')) if n == 'ecospy' else real(n, *a, **k)"):
+        code = (f"import sys; {stub}; from isofmu.cli import main; "
+                f"sys.exit(main(['system', '--run', 'ecos', '--out', {str(tmp_path / 'o')!r}]))")
+        run = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                             text=True, timeout=600)
+        assert run.returncode == 2, run.stderr
+        assert run.stderr.count("\n") == 1 and "--run ecos needs ecospy" in run.stderr, run.stderr
+        assert not (tmp_path / "o").exists()
+
+
 def test_an_unbuildable_dist_folder_is_one_line_exit_3(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
