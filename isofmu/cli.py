@@ -222,7 +222,7 @@ def _study(scenario, args):
     scheduler = getattr(args, "scheduler", None)
     options = Options(engine=args.engine, workers=getattr(args, "workers", None),
                       scheduler=scheduler, resume=getattr(args, "resume", False),
-                      quiet=args.quiet)
+                      quiet=args.quiet, figures=args.figures)
     summary, code = _carry_out(lambda: run(scenario, fmu, out, options), f"--out {out}",
                                scheduler)
     if summary is None:
@@ -277,6 +277,17 @@ def _sweep(args):
     if args.workers is not None and args.workers < 1:
         return _error(f"--workers {args.workers}: must be at least 1")
     return _study(scenario, args)
+
+
+def _figure_arguments(p):
+    """--figures MODE and --no-figures (isofmu.results.figures.MODES; default: the scenario's
+    [report] figures, else "lean")."""
+    from .results.figures import MODES
+    p.add_argument("--figures", choices=tuple(MODES),
+                   help="which figures: lean (default: SVG only, what report.html embeds), all "
+                        "(SVG and PNG), none (no figure; matplotlib is not imported)")
+    p.add_argument("--no-figures", dest="figures", action="store_const", const="none",
+                   help="the same as --figures none")
 
 
 def _parameter_arguments(p):
@@ -517,6 +528,7 @@ def main(argv=None):
                    help="fmu (default) or batch: the kernel's recurrence solved at once, "
                         "linear cases only (a sweep or suite scenario: as isofmu sweep, default "
                         "auto)")
+    _figure_arguments(p)
     p.set_defaults(func=_run)
     p = sub.add_parser("report", help="write report.html again from a results folder of "
                                       "'isofmu run' (its summary.json and figures)")
@@ -535,6 +547,7 @@ def main(argv=None):
     p.add_argument("--engine", choices=("auto", "fmu", "batch"),
                    help="auto (default): the batch engine in this process when every point "
                         "is linear and neither --workers nor --scheduler is given, else FMU runs")
+    _figure_arguments(p)
     p.set_defaults(func=_sweep)
     p = sub.add_parser("design", help="check the equipment against the design guideline "
                                       "(eq. 22.26)")

@@ -159,7 +159,8 @@ def elcentro_run(fmu_path, tmp_path_factory):
     """The default scenario (El Centro, isolated and fixed base) run once per test module:
     (results folder, summary)."""
     out = tmp_path_factory.mktemp("elcentro")
-    assert isofmu_run(ELCENTRO_SCENARIO, "--quiet", "--out", out, "--fmu", fmu_path) == 0
+    assert isofmu_run(ELCENTRO_SCENARIO, "--quiet", "--out", out, "--fmu", fmu_path,
+                      "--figures", "all") == 0  # SVG and PNG: the tests read both
     return out, summary_of(out)
 
 

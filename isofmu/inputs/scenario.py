@@ -17,7 +17,7 @@ import numpy as np
 from .. import paths
 from ..analysis import spectra
 from ..analysis.model import OUTPUT_UNITS, PEAK_OUTPUTS
-from ..results import engineering, units
+from ..results import engineering, figures, units
 from ..results.stats import SUITE_STATISTICS
 from . import motion
 from .checker import Checker, ScenarioError  # noqa: F401 (ScenarioError: the API)
@@ -76,6 +76,8 @@ class Scenario:
     warnings: list = field(default_factory=list)  # one line each, said on stderr by load
     #: [report] units: what people read (isofmu.results.units)
     report_units: units.Units = units.DEFAULT
+    #: [report] figures: which figures are written (isofmu.results.figures.MODES)
+    figures: str = figures.DEFAULT_MODE
     #: a record suite ([ground_motion] records): one SuiteRecord per file, run by
     # isofmu.studies.suite;
     #: motion is then None and step, stop_time 0 (each record has its own)
@@ -199,7 +201,10 @@ def _load(path, data):
         from . import design
         scenario.design = design.settings(chk, data["design"], scenario)
     scenario.expectations = _expectations(chk, data, scenario)
-    scenario.report_units = units.parse(chk, chk.table(data, "top level", "report"))
+    report = chk.table(data, "top level", "report")
+    scenario.report_units = units.parse(chk, report)
+    scenario.figures = chk.string(report, "[report]", "figures", figures.DEFAULT_MODE,
+                                  choices=set(figures.MODES))
     if scenario.motion is not None:
         scenario.warnings = list(scenario.motion.warnings)
     for rec in scenario.suite or ():

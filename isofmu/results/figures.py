@@ -9,9 +9,12 @@ fixed
 base has no base-mat motion and no bearing force: eq. 22.14) gets no panel and no legend entry.
 Legends and annotations sit outside the data (panel titles, or a legend beside the axes).
 
-Matplotlib is imported on first use (headless, Agg) so importing a study stays cheap.
+Matplotlib is imported on first use (headless, Agg) so importing a study stays cheap, and a
+command that draws nothing (``[report] figures = "none"``, ``--no-figures``) never imports it.
+What is drawn is ``MODES``' choice, set by the driver around a study's drawing (``writing``).
 """
 
+import contextlib
 import itertools
 import math
 
@@ -42,17 +45,47 @@ def _plt():
     return plt
 
 
-def save(fig, out_dir, stem):
-    """Write ``stem``.svg and ``stem``.png (atomically) and close the figure; returns both
-    paths. The SVG carries no date, so a figure of the same data is the same file."""
-    plt = _plt()
+#: [report] figures / --figures: the formats every figure is written in. "lean" (the default):
+#: the SVG, the vector original that report.html embeds (one rendering a figure); "all": the
+#: SVG and a PNG at DPI for documents; "none": no figure, matplotlib not even imported
+MODES = {"lean": ("svg",), "all": ("svg", "png"), "none": ()}
+DEFAULT_MODE = "lean"
+FORMATS = ("svg", "png")
+_formats = [MODES["all"]]  # what ``save`` writes: ``writing`` sets it for a study's drawing
+
+
+@contextlib.contextmanager
+def writing(formats):
+    """``save`` writes ``formats`` (a tuple of FORMATS) inside the block."""
+    _formats.append(tuple(formats))
     try:
-        svg = output.atomic(out_dir / f"{stem}.svg", lambda tmp: fig.savefig(
-            tmp, format="svg", metadata={"Date": None}))
-        # zlib level 1: a quarter of the PNG's time for a sixth more bytes
-        png = output.atomic(out_dir / f"{stem}.png", lambda tmp: fig.savefig(
-            tmp, format="png", dpi=DPI, pil_kwargs={"compress_level": 1}))
-        return [svg, png]
+        yield
+    finally:
+        _formats.pop()
+
+
+def published(files, formats):
+    """Of a study's files, those it publishes when its figures are written in ``formats``."""
+    return [f for f in files if f.rsplit(".", 1)[-1] not in FORMATS or
+            f.rsplit(".", 1)[-1] in formats]
+
+
+def save(fig, out_dir, stem):
+    """Write ``stem``.svg and/or ``stem``.png (atomically, as ``writing`` says) and close the
+    figure; returns the paths. The SVG carries no date, so a figure of the same data is the
+    same file. With both formats the layout is computed once: the PNG reuses the SVG's."""
+    plt = _plt()
+    files = []
+    try:
+        for fmt in _formats[-1]:
+            if fmt == "svg":
+                files.append(output.atomic(out_dir / f"{stem}.svg", lambda tmp: fig.savefig(
+                    tmp, format="svg", metadata={"Date": None})))
+            else:  # zlib level 1: a quarter of the PNG's time for a sixth more bytes
+                files.append(output.atomic(out_dir / f"{stem}.png", lambda tmp: fig.savefig(
+                    tmp, format="png", dpi=DPI, pil_kwargs={"compress_level": 1})))
+            fig.set_layout_engine("none")  # laid out once: the next format keeps it
+        return files
     finally:
         plt.close(fig)
 

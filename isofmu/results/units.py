@@ -84,7 +84,7 @@ def parse(chk, table):
     """The [report] table of a scenario (``chk``: isofmu.inputs.checker.Checker of its file) ->
     Units;
     a bad key or unit is one line naming file, key and value."""
-    chk.keys(table, "[report]", {"units"})
+    chk.keys(table, "[report]", {"units", "figures"})  # figures: isofmu.inputs.scenario
     units = table.get("units", {})
     if not isinstance(units, dict):
         raise chk.error(f"[report] units = {units!r}", "expected a table, e.g. { acceleration "

@@ -190,7 +190,7 @@ class Design(ManyRuns):
                    computed_now=len(r.todo), resumed=len(self.points) - len(r.todo),
                    engine=self.engine[0], engine_choice=self.engine[1],
                    executor=self.executor(r.workers), wall_time_s=r.wall,
-                   expectations=expectations, files=list(FILES), fingerprint=self.fp)
+                   expectations=expectations, files=self.names(), fingerprint=self.fp)
         return out
 
     def design_summary(self, r):

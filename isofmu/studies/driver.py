@@ -52,7 +52,10 @@ def run(scenario, fmu, out_dir, options=None):
         summary = study.summary(result)
         with Staging(out_dir, keep=study.KEEP) as staging:
             files = study.write(staging.path, result, summary)
-            files += study.draw(staging.path, result, summary)
+            if study.formats:  # else matplotlib is not even imported
+                from ..results import figures
+                with figures.writing(study.formats):
+                    files += study.draw(staging.path, result, summary)
             if study.REPORT:
                 summary["files"] = (sorted(str(Path(f).name) for f in files) +
                                     [report.REPORT, "summary.json"])

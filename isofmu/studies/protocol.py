@@ -16,13 +16,15 @@ from . import expect
 class Options:
     """How to run: the engine ("fmu", "batch", "auto"; None: the study's default), the
     executor of many runs (local ``workers``, a Dask ``scheduler`` address or ``client``),
-    ``resume`` from a partial log, ``quiet`` (no progress bar)."""
+    ``resume`` from a partial log, ``quiet`` (no progress bar), ``figures`` (a mode of
+    isofmu.results.figures.MODES; None: the scenario's [report] figures)."""
     engine: str = None
     workers: int = None
     scheduler: str = None
     client: object = None
     resume: bool = False
     quiet: bool = False
+    figures: str = None
 
 
 class Study:
@@ -35,6 +37,12 @@ class Study:
     REPORT = False
     #: whether the study holds the results folder's lock while it computes
     LOCKS = False
+
+    @property
+    def formats(self):
+        """The formats its figures are written in (--figures, else [report] figures)."""
+        from ..results.figures import DEFAULT_MODE, MODES
+        return MODES[self.options.figures or getattr(self.scenario, "figures", DEFAULT_MODE)]
 
     def names(self):
         """The files the study will publish, if known before it runs (checked first against
@@ -157,13 +165,14 @@ class ManyRuns(Study):
         return (self.PARTIAL, LOCK)
 
     def names(self):
-        return self.FILES
+        from ..results.figures import published
+        return published(self.FILES, self.formats)
 
     def completed(self, out_dir):
         from ..engine.executor import completed
         if (out_dir / self.PARTIAL).exists():
             return None
-        done = completed(out_dir, self.fp, self.FILES)
+        done = completed(out_dir, self.fp, self.names())
         return None if done is None else dict(done, already_complete=True, computed_now=0,
                                               resumed=done[self.COUNT])
 

@@ -200,7 +200,7 @@ class Suite(ManyRuns):
             executor=self.executor(r.workers),
             wall_time_s=r.wall,
             expectations=check_expectations(scenario, r.stats) if not self.axes else [],
-            files=list(FILES), fingerprint=self.fp)
+            files=self.names(), fingerprint=self.fp)
         return summary
 
     def write(self, folder, r, summary):

@@ -370,7 +370,7 @@ class Sweep(ManyRuns):
             "ground_motion": scenario.motion_info,
             "findings": findings(scenario, axes, points, r.peaks),
             "expectations": check(self.expectations, axes, points, r.peaks, scenario.outputs),
-            "files": list(FILES), "fingerprint": self.fp,
+            "files": self.names(), "fingerprint": self.fp,
         }
 
     def write(self, folder, r, summary):

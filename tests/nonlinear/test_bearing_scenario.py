@@ -13,7 +13,7 @@ from helpers import SCENARIOS, isofmu_run
 
 def test_bearing_scenario_meets_its_bounds_and_reports_equivalent_linear_properties(tmp_path):
     assert isofmu_run(SCENARIOS / "elcentro_bearings.toml", "--out", tmp_path, "--quiet",
-                      "--check") == 0
+                      "--check", "--figures", "all") == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert (tmp_path / "hysteresis.png").stat().st_size > 20_000
     assert "equivalent_linear" not in summary["cases"]["elastomeric"]

@@ -425,7 +425,8 @@ def test_a_run_linearises_without_the_loop_outputs_and_a_stuck_slider_is_a_fixed
         f'"{k}" = {v}\n' for k, v in dict(PENDULUM, **{"bearing.friction_coefficient": 1.0})
         .items())
     out = tmp_path / "out"
-    assert isofmu_run(write_scenario(tmp_path, text), "--out", out, "--quiet") == 0
+    assert isofmu_run(write_scenario(tmp_path, text), "--out", out, "--quiet", "--figures",
+                      "all") == 0
     summary = json.loads((out / "summary.json").read_text())
     assert not (out / "hysteresis.png").exists()
     pendulum = summary["cases"]["pendulum"]

@@ -72,7 +72,8 @@ def elcentro_figures(fmu_path, tmp_path_factory):
         mp.setattr(figures, "save",
                    lambda fig, d, stem: (seen.__setitem__(stem, snapshot(fig)),
                                          real(fig, d, stem))[1])
-        assert isofmu(ELCENTRO_SCENARIO, "--quiet", "--out", out, "--fmu", fmu_path) == 0
+        assert isofmu(ELCENTRO_SCENARIO, "--quiet", "--out", out, "--fmu", fmu_path,
+                      "--figures", "all") == 0
     return out, seen
 
 
@@ -308,7 +309,7 @@ def test_fig_22_14_sweep_ticks_label_and_fixed_base_reference(tmp_path, fmu_path
     case, equipment damping 5 %) and the base mat's, which is the ground's PGA."""
     out = tmp_path / "sweep"
     assert cli.main(["sweep", str(coarse_sweep(tmp_path, count=5)), "--quiet", "--workers",
-                     "1", "--out", str(out), "--fmu", str(fmu_path)]) == 0
+                     "1", "--out", str(out), "--fmu", str(fmu_path), "--figures", "all"]) == 0
     f = spy["sweep"]
     (ax,) = f["axes"]
     assert ax["xscale"] == "log"

@@ -44,7 +44,7 @@ def isolated_period():
 def shipped(tmp_path_factory, fmu_path):
     out = tmp_path_factory.mktemp("suite") / "out"
     assert sweep(SHIPPED, "--workers", 2, "--quiet", "--check", "--out", out,
-                 "--fmu", fmu_path) == 0
+                 "--fmu", fmu_path, "--figures", "all") == 0
     return out, summary_of(out)
 
 
@@ -203,7 +203,8 @@ def test_a_sweep_over_a_suite_equals_the_sweep_of_each_record(tmp_path, fmu_path
     path.write_text(suite_text(["suite/*.csv"]).replace(
         '"structure.base_shear"]', '"structure.base_shear", "floor.spectral_demand"]') + grid)
     out = tmp_path / "over"
-    assert sweep(path, "--workers", 2, "--quiet", "--out", out, "--fmu", fmu_path) == 0
+    assert sweep(path, "--workers", 2, "--quiet", "--out", out, "--fmu", fmu_path,
+                 "--figures", "all") == 0
     header, rows = read_table(out / "suite.csv")
     assert header[:3] == ["case", "record", "equipment.frequency_ratio"] and len(rows) == 6
     suite_peaks = {(r[1], float(r[2])): [float(x) for x in r[5:]] for r in rows}

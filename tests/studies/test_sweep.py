@@ -34,7 +34,7 @@ def test_coarse_fig22_14_matches_independent_reference(tmp_path, fmu_path, elcen
                                                          capsys):
     out = tmp_path / "out"
     assert sweep(coarse(tmp_path), "--workers", 2, "--quiet", "--check", "--out", out,
-                 "--fmu", fmu_path) == 0
+                 "--fmu", fmu_path, "--figures", "all") == 0
     header, rows = read_table(out / "sweep.csv")
     assert header == ["point", "case", "equipment.frequency_ratio",
                       "peak equipment.acceleration [m/s2]", "peak structure.acceleration [m/s2]",
