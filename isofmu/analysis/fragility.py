@@ -68,6 +68,18 @@ def ida_fit(intensities):
     return Fit(float(math.exp(np.mean(ln))), beta, len(ln), "ida")
 
 
+def ida_fits(intensities):
+    """``ida_fit`` of every row of the 2-D ``intensities`` at once (e.g. a bootstrap's draws):
+    a list of Fit or None."""
+    ln = np.log(np.asarray(intensities, dtype=float))
+    if ln.shape[1] < 2:
+        return [None] * len(ln)
+    beta = np.std(ln, axis=1, ddof=1)
+    theta = np.exp(np.mean(ln, axis=1))
+    return [Fit(float(t), float(b), ln.shape[1], "ida") if b > 0 else None
+            for t, b in zip(theta, beta)]
+
+
 def separated(levels, counts, exceedances):
     """Whether a threshold separates the stripes (those without an exceedance all below those
     with one, also with a shared stripe: quasi-complete separation): the likelihood then has

@@ -273,10 +273,11 @@ BATCH_CHUNK = 64
 
 
 def run_batch(points, motions, outputs, on_result, spectra=None):
-    """Every point on the C engine in this process: the points of one motion in chunks of
-    BATCH_CHUNK, each chunk's runs on a thread per CPU (batch.simulate), as a worker would
-    compute them (``engineering.point_values``: the same peaks); a spectral value needs the
-    floor's history, so with one among the outputs each point goes on its own."""
+    """Every point on the C engine in this process: the points of the motions of one step in
+    chunks of BATCH_CHUNK (each run its own motion), each chunk's runs on a thread per CPU
+    (batch.simulate), as a worker would compute them (``engineering.point_values``: the same
+    peaks); a spectral value needs the floor's history, so with one among the outputs each
+    point goes on its own."""
     from . import batch
     if any(o in engineering.SWEEP_METRICS for o in outputs):
         runner = batch.BatchRunner()
@@ -286,12 +287,15 @@ def run_batch(points, motions, outputs, on_result, spectra=None):
                                                         p.params, spectra))
         return
     threads = os.cpu_count() or 1
+    by_step = {}  # the points of every motion of one step, chunks across motions (an IDA's)
     for m, (accel, step) in enumerate(motions):
-        mine = [p for p in points if p.motion == m]
+        by_step.setdefault(float(step), []).extend(p for p in points if p.motion == m)
+    for step, mine in by_step.items():
         for first in range(0, len(mine), BATCH_CHUNK):
             chunk = mine[first:first + BATCH_CHUNK]
-            peaks = batch.simulate([p.params for p in chunk], accel, step, outputs,
-                                   peaks_only=True, threads=threads)
+            peaks = batch.simulate([p.params for p in chunk],
+                                   [motions[p.motion][0] for p in chunk], step, outputs,
+                                   peaks_only=True, per_run=True, threads=threads)
             for p, values in zip(chunk, peaks):
                 on_result(p.index, values.tolist())
 

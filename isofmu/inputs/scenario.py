@@ -85,6 +85,9 @@ class Scenario:
     #: [design]: the isolation engineer's study of the suite (isofmu.inputs.design, run by
     #: isofmu.studies.design)
     design: object = None
+    #: [ida]: an incremental dynamic analysis of the suite (isofmu.inputs.ida, run by
+    #: isofmu.studies.ida)
+    ida: object = None
 
 
 # ----------------------------------------------------------------------------------------------
@@ -147,7 +150,7 @@ def spectra_settings(chk, table):
 # ----------------------------------------------------------------------------------------------
 
 TOP_KEYS = {"scenario", "model", "ground_motion", "simulation", "case", "expect",
-            "frequency_response", "sweep", "spectra", "report", "design"}
+            "frequency_response", "sweep", "spectra", "report", "design", "ida"}
 SIMULATION_KEYS = {"stop_time", "step", "integrator", "substeps", "outputs", "input_hold",
                    "resample"}
 EXPECT_KEYS = {"case", "output", "stat", "min", "max", "after", "why"}
@@ -200,6 +203,9 @@ def _load(path, data):
     if "design" in data:
         from . import design
         scenario.design = design.settings(chk, data["design"], scenario)
+    if "ida" in data:
+        from . import ida
+        scenario.ida = ida.settings(chk, data["ida"], scenario)
     scenario.expectations = _expectations(chk, data, scenario)
     report = chk.table(data, "top level", "report")
     scenario.report_units = units.parse(chk, report)
@@ -356,7 +362,10 @@ def _expectation(chk, where, e, scenario):
         raise chk.error(f"{where} output = {output!r}", f"unknown output{_did_you_mean(output)}")
     if output not in scenario.outputs:
         raise chk.error(f"{where} output = {output!r}", "is not in [simulation] outputs")
-    if scenario.suite is not None:  # a statistic over the suite's per-record peaks
+    if scenario.ida is not None:  # a fragility fit of the limit state on the output
+        from .ida import expectation_stat
+        stat = expectation_stat(chk, where, e, scenario)
+    elif scenario.suite is not None:  # a statistic over the suite's per-record peaks
         stat = chk.string(e, where, "stat", "mean", choices=set(SUITE_STATISTICS))
         if "after" in e:
             raise chk.error(f"{where} after = {e['after']!r}", "a suite's expectations are "

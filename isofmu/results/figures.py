@@ -765,3 +765,82 @@ def design_equipment(out_dir, scenario, points, peaks, d, roles):
     _suptitle(fig, "The sensitive equipment (dots: records; bars: the suite's design value)",
               scenario.description)
     return save(fig, out_dir, "design_equipment")
+
+
+def ida_curves(out_dir, scenario, s, curves, units):
+    """IDA curves (issue 23): one panel per output (rows) and case (columns), each record's
+    peaks against the intensity of its stripes (g), the limit states' capacities as vertical
+    lines. ``curves``: {(case, output): (records, levels) peaks}; ``s``: the IdaSettings;
+    ``units``: {output: its unit}."""
+    plt = _plt()
+    outputs, cases = scenario.outputs, [c.name for c in scenario.cases]
+    fig, axes = plt.subplots(len(outputs), len(cases), squeeze=False, sharey=True,
+                             figsize=(max(WIDTH, 2.6 * len(cases)), 1.0 + 2.0 * len(outputs)),
+                             layout="constrained")
+    levels = np.asarray(s.levels) / G
+    colours = COLORS + ("#999999",)
+    names = [r.name for r in scenario.suite]
+    for i, o in enumerate(outputs):
+        unit = units[o]
+        for j, case in enumerate(cases):
+            ax = axes[i][j]
+            edp = curves[(case, o)]
+            for r, row in enumerate(edp):
+                ax.plot(np.concatenate([[0.0], row]), np.concatenate([[0.0], levels]),
+                        color=colours[r % len(colours)], lw=0.9, marker=".", ms=3,
+                        label=plain(names[r]) if i == 0 and j == 0 else None)
+            for ls in s.limit_states:
+                if ls.output == o:
+                    ax.axvline(ls.capacity, color="k", ls="--", lw=0.9)
+            if i == 0:
+                ax.set_title(plain(case), fontsize=8.5)
+            if j == 0:
+                ax.set_ylabel(f"{s.intensity} [g]", fontsize=8)
+            ax.set_xlabel(f"peak {o} [{unit}]", fontsize=7.5)
+            ax.tick_params(labelsize=7)
+    fig.legend(loc="outside right upper", fontsize=7, title="record", title_fontsize=7)
+    _suptitle(fig, f"IDA curves: {s.describe()} against each peak (dashed: capacities)",
+              scenario.description)
+    return save(fig, out_dir, "ida")
+
+
+def fragility_curves(out_dir, scenario, s, fits):
+    """Fragility curves (issue 23): one panel per limit state, per case (a colour) the stripes'
+    maximum-likelihood lognormal (solid) with its bootstrap band (shaded), the IDA closed form
+    (dashed) and the fraction of records exceeding at each stripe (dots)."""
+    plt = _plt()
+    from ..analysis import fragility
+    states = [ls.name for ls in s.limit_states]
+    fig, axes = plt.subplots(len(states), 1, squeeze=False, figsize=(WIDTH + 1.8,
+                                                                     1.2 + 2.4 * len(states)),
+                             layout="constrained")
+    levels = np.asarray(s.levels)
+    cases = [c.name for c in scenario.cases]
+    for e in fits:
+        ax = axes[states.index(e["limit_state"].name)][0]
+        colour = COLORS[cases.index(e["case"]) % len(COLORS)]
+        grid = e["grid"]
+        ax.plot(levels / G, e["counts"] / e["records"], "o", ms=3.5, color=colour)
+        fit, band = e["msa"]
+        if fit is not None:
+            ax.plot(grid / G, fragility.probability(fit, grid), color=colour, lw=1.2,
+                    label=f"{plain(e['case'])}: θ = {fit.median / G:.3g} g, β = "
+                          f"{fit.dispersion:.2f}")
+            if band is not None:
+                ax.fill_between(grid / G, band.low, band.high, color=colour, alpha=0.15, lw=0)
+        fit, _ = e["ida"]
+        if fit is not None:
+            ax.plot(grid / G, fragility.probability(fit, grid), color=colour, lw=1.0,
+                    ls=(0, (4, 2)))
+    for ax, name in zip(axes[:, 0], states):
+        ax.set_title(plain(name), fontsize=9, loc="left")
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_ylabel("P(exceed)", fontsize=8)
+        ax.set_xlabel(f"{s.describe()} [g]", fontsize=8)
+        if ax.get_legend_handles_labels()[0]:  # a limit state without any fit has no entry
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                      borderaxespad=0)
+    _suptitle(fig, "Fragility: stripes' maximum likelihood (solid, band: bootstrap over the "
+              f"records, {s.confidence:.0%}), IDA closed form (dashed), dots: fraction "
+              "exceeding", scenario.description)
+    return save(fig, out_dir, "fragility")

@@ -152,6 +152,8 @@ def render(summary, folder):
              f"<code>{_e(summary['scenario'])}</code> ({_e(summary.get('file', ''))})</p>"]
     if summary.get("study") == "design":  # the design study's own steps (issue 22)
         return _page(title, parts + _design(summary, folder))
+    if summary.get("study") == "ida":  # incremental dynamic analysis (issue 23)
+        return _page(title, parts + _ida(summary, folder))
     parts += _scenario(summary)
     if "ground_motion" in summary:
         parts += _ground_motion(summary, folder, units)
@@ -709,3 +711,43 @@ def _design_checks(checks):
             '<p class="note">Clauses marked "recalled" are quoted from the standard as '
             "remembered, not read in it; README \"Design study\" lists what was checked "
             "against printed sources.</p>"]
+
+
+# ----------------------------------------------------------------------------------------------
+# Incremental dynamic analysis and fragility (issue 23)
+# ----------------------------------------------------------------------------------------------
+
+def _ida(summary, folder):
+    ida = summary["ida"]
+    levels = ida["levels_g"]
+    parts = [f"<p>{len(summary['records'])} records scaled to {len(levels)} stripes of "
+             f"{_e(ida['measure'])} from {levels[0]:.4g} g to {levels[-1]:.4g} g through "
+             f"{len(summary['cases'])} cases: {summary['runs']} runs on "
+             f"{_e(summary['executor'])} in {summary['wall_time_s']:.2f} s. "
+             f"{_e(ida['method'])}; the band: a bootstrap over the records "
+             f"({ida['bootstrap']['samples']} draws, {ida['bootstrap']['confidence']:.0%}).</p>"]
+    parts += ["<h2>Fragility</h2>"]
+    rows = []
+    for f in summary["fragility"]:
+        for method in ("ida", "msa"):
+            e = f[method]
+            if "none" in e:
+                rows.append((f["case"], f["limit_state"], method, "—", "—", "—", e["none"]))
+                continue
+            band = e.get("band")
+            rows.append((f["case"], f["limit_state"], method, _n(e["median_g"]),
+                         _n(e["dispersion"], 3),
+                         f"{band['median_m_s2'][0] / _G:.4g} – {band['median_m_s2'][1] / _G:.4g}"
+                         if band else "—", ""))
+    parts.append(_table(["case", "limit state", "fit", "median θ [g]", "dispersion β",
+                         "θ band [g]", "note"], rows, numeric={3, 4, 5}))
+    parts.append(_figure(folder, "fragility", "Per limit state and case: the stripes' "
+                         "maximum-likelihood lognormal (solid) with its bootstrap band, the IDA "
+                         "closed form (dashed), the fraction of records exceeding (dots)."))
+    parts += ["<h2>IDA curves</h2>",
+              _figure(folder, "ida", "Each record's peak against the intensity of its stripe, "
+                      "per output and case; dashed: the capacities.")]
+    parts += _expectations(summary)
+    parts.append(f'<p class="note">Files of this run: {_e(", ".join(summary.get("files", [])))}; '
+                 "the CSV files and summary.json are SI.</p>")
+    return parts

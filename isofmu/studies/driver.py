@@ -17,6 +17,9 @@ from .protocol import Options  # noqa: F401 (the driver's API: run(..., Options(
 
 def study_of(scenario):
     """The class of the scenario's study."""
+    if getattr(scenario, "ida", None) is not None:
+        from .ida import Ida
+        return Ida
     if getattr(scenario, "design", None) is not None:
         from .design import Design
         return Design

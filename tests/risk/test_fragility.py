@@ -160,3 +160,15 @@ def test_many_stripe_fits_at_once_equal_each_fit_alone_and_the_bootstrap_is_the_
     assert one.fitted == many.fitted
     np.testing.assert_allclose(many.median, one.median, rtol=1e-10)
     np.testing.assert_allclose(many.low, one.low, rtol=1e-9, atol=1e-12)
+
+
+def test_many_closed_forms_at_once_equal_each_alone():
+    rng = np.random.default_rng(12)
+    draws = THETA * np.exp(BETA * rng.standard_normal((50, 7)))
+    draws[3] = 0.3  # all equal: no dispersion, no fit
+    for row, fit in zip(draws, fragility.ida_fits(draws)):
+        alone = fragility.ida_fit(row)
+        assert (fit is None) == (alone is None)
+        if fit is not None:
+            assert fit.median == pytest.approx(alone.median, rel=1e-13)
+            assert fit.dispersion == pytest.approx(alone.dispersion, rel=1e-12)

@@ -1,0 +1,201 @@
+"""The ``[ida]`` table of a scenario (issue 23): an incremental dynamic analysis of the suite's
+records. The intensity measure (PSa at a period and damping, or PGA), the stripes (the
+intensity levels every record is scaled to), the limit states (an output and its capacity)
+and the fragility fit's bootstrap. Checked whole before anything runs; every problem is one
+ScenarioError line naming the file, the key and the value. The study that runs it is
+isofmu.studies.ida.
+
+    [ida]
+    intensity = "PSa"                # or "PGA"
+    period = 2.5                     # s (PSa only)
+    damping = 0.05                   # of the PSa oscillator (default 0.05)
+    levels = { min = "0.05 g", max = "1.0 g", count = 20 }   # or a list ["0.1 g", 1.5, ...]
+    [[ida.limit_state]]
+    output = "equipment.acceleration"
+    capacity = "0.5 g"               # in the output's unit, or an acceleration with a unit
+    [ida.fragility]
+    bootstrap = 500                  # draws of the records with replacement
+    confidence = 0.90
+    seed = 1
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..fmu.constants import GRAVITY as G
+from ..results.engineering import SWEEP_METRICS, unit_of
+from .ground_motion import pga_target
+
+KEYS = {"intensity", "period", "damping", "levels", "limit_state", "fragility"}
+INTENSITIES = {"psa": "PSa", "pga": "PGA"}
+LEVEL_KEYS = {"min", "max", "count", "spacing"}
+LIMIT_KEYS = {"name", "output", "capacity"}
+FRAGILITY_KEYS = {"bootstrap", "confidence", "seed"}
+#: the most stripes (each is a run of every record and case)
+MAX_LEVELS = 1000
+MAX_BOOTSTRAP = 100_000
+#: an [[expect]] of an IDA: the median (m/s2) or dispersion of a fit (Baker 2015's closed form
+#: "ida" or the stripes' maximum likelihood "msa") of the first limit state on its output
+EXPECT_STATS = {"ida_median", "ida_dispersion", "msa_median", "msa_dispersion"}
+
+
+@dataclass
+class LimitState:
+    name: str
+    output: str
+    capacity: float     # in the output's SI unit (isofmu.results.engineering.unit_of)
+
+
+@dataclass
+class IdaSettings:
+    intensity: str      # "PSa" or "PGA"
+    period: float       # s (PSa)
+    damping: float
+    levels: list        # m/s2, increasing
+    limit_states: list = field(default_factory=list)
+    bootstrap: int = 500
+    confidence: float = 0.90
+    seed: int = 1
+
+    def describe(self):
+        if self.intensity == "PGA":
+            return "PGA"
+        return f"PSa(T = {self.period:.4g} s, zeta = {self.damping:.4g})"
+
+
+def settings(chk, table, scenario):
+    """The [ida] table of ``scenario`` (a suite: the records it scales)."""
+    where = "[ida]"
+    if not isinstance(table, dict):
+        raise chk.error(where, "must be a table")
+    chk.keys(table, where, KEYS, required=("levels", "limit_state"))
+    if scenario.suite is None:
+        raise chk.error(where, "an IDA scales a record suite: give [ground_motion] records = "
+                        '["..."] (e.g. records/suite_kt/*.csv)')
+    scaling_key = next(iter(scenario.motion_info.get("scaling", {})), None)
+    if scaling_key:
+        raise chk.error(f"[ground_motion] {scaling_key}", "an IDA scales the records itself "
+                        "(its [ida] levels); remove it")
+    for other in ("sweep", "design"):
+        if getattr(scenario, other, None) is not None:
+            raise chk.error(f"[{other}]", "an [ida] study runs its own stripes; remove "
+                            f"[{other}]")
+    kind = chk.string(table, where, "intensity", "PSa")
+    if kind.lower() not in INTENSITIES:
+        raise chk.error(f"{where} intensity = {kind!r}", 'expected "PSa" or "PGA"')
+    kind = INTENSITIES[kind.lower()]
+    period = damping = 0.0
+    if kind == "PSa":
+        period = chk.number(table, where, "period", positive=True)
+        damping = chk.number(table, where, "damping", 0.05, minimum=0.0)
+        if damping >= 1.0:
+            raise chk.error(f"{where} damping = {damping!r}", "must be below 1 (a fraction of "
+                            "critical)")
+    else:
+        for key in ("period", "damping"):
+            if key in table:
+                raise chk.error(f"{where} {key}", 'is for intensity = "PSa" only')
+    s = IdaSettings(kind, period, damping, _levels(chk, table, where))
+    s.limit_states = _limit_states(chk, table["limit_state"], scenario)
+    frag = chk.table(table, where, "fragility", {})
+    fw = "[ida.fragility]"
+    chk.keys(frag, fw, FRAGILITY_KEYS)
+    s.bootstrap = chk.integer(frag, fw, "bootstrap", 500, minimum=0, maximum=MAX_BOOTSTRAP)
+    s.confidence = chk.number(frag, fw, "confidence", 0.90, positive=True)
+    if s.confidence >= 1.0:
+        raise chk.error(f"{fw} confidence = {s.confidence!r}", "must be below 1, e.g. 0.90")
+    s.seed = chk.integer(frag, fw, "seed", 1, minimum=0)
+    return s
+
+
+def expectation_stat(chk, where, e, scenario):
+    """The stat of an [[expect]] of an IDA scenario (EXPECT_STATS), whose output must carry a
+    limit state."""
+    stat = chk.string(e, where, "stat", None, choices=EXPECT_STATS)
+    if "after" in e:
+        raise chk.error(f"{where} after = {e['after']!r}", "an IDA's expectations are of its "
+                        "fragility fits; remove after")
+    if not any(ls.output == e["output"] for ls in scenario.ida.limit_states):
+        raise chk.error(f"{where} output = {e['output']!r}", "has no [[ida.limit_state]]")
+    return stat
+
+
+def _acceleration(chk, table, where, key):
+    """A positive acceleration in m/s2: a number or a string with a unit ("0.4 g")."""
+    return pga_target(chk, table, where, key)[0]
+
+
+def _levels(chk, table, where):
+    raw = table["levels"]
+    at = f"{where} levels"
+    if isinstance(raw, list):
+        if not raw:
+            raise chk.error(f"{at} = []", "expected at least one level")
+        levels = [_acceleration(chk, {"level": v}, f"{at}[{i}]", "level")
+                  for i, v in enumerate(raw)]
+    elif isinstance(raw, dict):
+        chk.keys(raw, at, LEVEL_KEYS, required=("min", "max", "count"))
+        lo = _acceleration(chk, raw, at, "min")
+        hi = _acceleration(chk, raw, at, "max")
+        count = chk.integer(raw, at, "count", None, minimum=1, maximum=MAX_LEVELS)
+        spacing = chk.string(raw, at, "spacing", "linear", choices={"linear", "log"})
+        if not hi > lo and count > 1:
+            raise chk.error(f"{at} max = {raw['max']!r}", f"must exceed min = {raw['min']!r}")
+        levels = list(np.geomspace(lo, hi, count) if spacing == "log" else
+                      np.linspace(lo, hi, count)) if count > 1 else [lo]
+        levels = [float(v) for v in levels]
+    else:
+        raise chk.error(f"{at} = {raw!r}", 'expected a list of accelerations or a table '
+                        '{ min = "0.05 g", max = "1 g", count = 20 }')
+    if len(levels) > MAX_LEVELS:
+        raise chk.error(at, f"{len(levels)} levels: at most {MAX_LEVELS}")
+    if any(b <= a for a, b in zip(levels, levels[1:])):
+        raise chk.error(f"{at} = {raw!r}", "must increase strictly")
+    return levels
+
+
+def _limit_states(chk, raw, scenario):
+    where = "[[ida.limit_state]]"
+    if isinstance(raw, dict):
+        raw = [raw]
+    if not isinstance(raw, list) or not raw or not all(isinstance(x, dict) for x in raw):
+        raise chk.error(where, 'expected one or more tables { output = "...", capacity = ... }')
+    out, names = [], set()
+    for k, table in enumerate(raw):
+        at = f"{where} {k + 1}"
+        chk.keys(table, at, LIMIT_KEYS, required=("output", "capacity"))
+        output = chk.string(table, at, "output")
+        if output in SWEEP_METRICS or output not in scenario.outputs:
+            peaks = ", ".join(o for o in scenario.outputs if o not in SWEEP_METRICS)
+            raise chk.error(f"{at} output = {output!r}", "must be a peak output of "
+                            f"[simulation] outputs ({peaks})")
+        cap = table["capacity"]
+        if isinstance(cap, str) and unit_of(output) == "m/s2":
+            capacity = _acceleration(chk, table, at, "capacity")
+        else:
+            capacity = chk.number(table, at, "capacity", positive=True)
+        name = chk.string(table, at, "name", f"{output} > {_shown(capacity, output)}")
+        if name in names:
+            raise chk.error(f"{at} name = {name!r}", "is given twice")
+        names.add(name)
+        out.append(LimitState(name, output, float(capacity)))
+    return out
+
+
+def _shown(value, output):
+    unit = unit_of(output)
+    if unit == "m/s2":
+        return f"{value / G:.4g} g"
+    return f"{value:.4g} {unit}"
+
+
+def record_intensity(s, rec):
+    """The intensity measure of one record as the suite holds it (m/s2): PGA, or PSa of the
+    oscillator (isofmu.analysis.spectra, the record linear between samples)."""
+    if s.intensity == "PGA":
+        return float(rec.pga)
+    from ..analysis import spectra
+    return float(spectra.response_spectra(rec.accel, rec.dt, [s.period],
+                                          [s.damping]).psa[0, 0])
+
