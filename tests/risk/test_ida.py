@@ -242,3 +242,13 @@ def test_an_ida_scales_the_records_itself(tmp_path, capsys):
     assert isofmu_sweep(path, "--quiet", "--out", tmp_path / "o") == 2
     err = capsys.readouterr().err.strip()
     assert "scales the records itself" in err and len(err.splitlines()) == 1
+
+
+def test_the_report_renders_in_chromium(small_ida, tmp_path):
+    from studies.test_report import CHROMIUM, render  # tests/ is on the path (helpers)
+    if CHROMIUM is None:
+        pytest.fail("no chromium here (Debian: apt-get install chromium)")
+    _, out, _ = small_ida
+    result, console = render((out / "report.html").read_text("utf-8"), tmp_path)
+    assert result["images"] == 2 and result["broken"] == [] and result["errors"] == []
+    assert console == []
