@@ -252,3 +252,25 @@ def test_the_report_renders_in_chromium(small_ida, tmp_path):
     result, console = render((out / "report.html").read_text("utf-8"), tmp_path)
     assert result["images"] == 2 and result["broken"] == [] and result["errors"] == []
     assert console == []
+
+
+def test_pga_stripes_scale_each_record_to_its_level(tmp_path, fmu_path):
+    """intensity = "PGA": each record's IM is max |a| of its file (numpy), every run's factor
+    its stripe over that; bootstrap = 0 gives fits without bands."""
+    table = ('[ida]\nintensity = "PGA"\nlevels = { min = "0.1 g", max = "0.3 g", count = 2 }\n'
+             '[[ida.limit_state]]\noutput = "base.displacement"\ncapacity = 0.05\n'
+             '[ida.fragility]\nbootstrap = 0\n')
+    out = tmp_path / "pga"
+    assert isofmu_sweep(ida_scenario(tmp_path, ida=table), "--quiet", "--no-figures", "--out",
+                        out, "--fmu", fmu_path) == 0
+    s = summary_of(out)
+    for path in RECORDS:
+        pga = float(np.max(np.abs(np.loadtxt(path, delimiter=",", skiprows=1)[:, 1])))
+        assert s["records"][path.name]["intensity_m_s2"] == pga
+    _, rows = read_table(out / "ida.csv")
+    assert len(rows) == 2 * 2 * 2
+    for case, record, level, im, factor, *_ in rows:
+        assert float(level) in (pytest.approx(0.1 * G, rel=1e-15),
+                                pytest.approx(0.3 * G, rel=1e-15))
+        assert float(factor) == float(level) / float(im)
+    assert all("band" not in f["msa"] and "band" not in f["ida"] for f in s["fragility"])
