@@ -17,6 +17,9 @@ from .protocol import Options  # noqa: F401 (the driver's API: run(..., Options(
 
 def study_of(scenario):
     """The class of the scenario's study."""
+    if getattr(scenario, "ida", None) is not None:
+        from .ida import Ida
+        return Ida
     if getattr(scenario, "design", None) is not None:
         from .design import Design
         return Design
@@ -52,7 +55,10 @@ def run(scenario, fmu, out_dir, options=None):
         summary = study.summary(result)
         with Staging(out_dir, keep=study.KEEP) as staging:
             files = study.write(staging.path, result, summary)
-            files += study.draw(staging.path, result, summary)
+            if study.formats:  # else matplotlib is not even imported
+                from ..results import figures
+                with figures.writing(study.formats):
+                    files += study.draw(staging.path, result, summary)
             if study.REPORT:
                 summary["files"] = (sorted(str(Path(f).name) for f in files) +
                                     [report.REPORT, "summary.json"])
