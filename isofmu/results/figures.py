@@ -90,6 +90,40 @@ def save(fig, out_dir, stem):
         plt.close(fig)
 
 
+#: the drawing a ``drawn`` call hands to its forked workers (inherited, never pickled)
+_jobs = []
+
+
+def _draw_job(i):
+    fn, args = _jobs[i]
+    return fn(*args)
+
+
+def drawn(jobs, first=()):
+    """The files of ``jobs`` [(figure function, args)] in their order (the jobs at the indices
+    ``first`` started first: the slowest), drawn on up to two forked workers where
+    the platform forks and has the cores: a figure costs 0.2-1 s of matplotlib (constrained
+    layout, SVG), most of a plain ``isofmu run``'s time, and the figures are independent. The
+    workers inherit matplotlib (imported once, here), the arguments and ``writing``'s formats;
+    the files are the same bytes as drawn in turn (the SVG's hash salt is fixed)."""
+    import multiprocessing
+    import os
+    jobs = list(jobs)
+    workers = min(2, len(jobs), len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                  else os.cpu_count() or 1)
+    if workers < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        return [f for fn, args in jobs for f in fn(*args)]
+    _plt()  # imported before the fork: each worker starts with it
+    _jobs[:] = jobs
+    try:
+        order = list(first) + [i for i in range(len(jobs)) if i not in first]
+        with multiprocessing.get_context("fork").Pool(workers) as pool:
+            done = dict(zip(order, pool.map(_draw_job, order, chunksize=1)))
+        return [f for i in range(len(jobs)) for f in done[i]]
+    finally:
+        _jobs.clear()
+
+
 def _figure(rows, height=1.75, extra=1.1, sharey=True, width=WIDTH):
     """A figure of ``rows`` stacked panels sharing the x axis; ``width`` beyond WIDTH leaves
     room for a legend beside the axes."""

@@ -158,20 +158,20 @@ def _write_spectra(scenario, out_dir, result, case, entry, stem):
 
 
 def plot(scenario, out_dir, result, summary):
-    """The figures (isofmu.results.figures, SVG and PNG): the ground motion, one figure per output
-    with
-    a panel per case, the equipment against the structure (Fig. 22.13) and the floor spectra."""
+    """The figures (isofmu.results.figures, in the formats asked for): the ground motion, one
+    figure per output with a panel per case, the equipment against the structure (Fig. 22.13)
+    and the floor spectra; drawn side by side (figures.drawn)."""
     shown = scenario.report_units
     cases = [(c.name, bool(c.params["fixed_base"])) for c in scenario.cases]
     times, text = result.times, scenario.description or scenario.name
-    files = figures.ground_motion(out_dir, times, result.ground, scenario.motion_info, text,
-                                  shown)
-    for o in scenario.outputs:
-        files += figures.output_panels(out_dir, times, result.series, cases, o,
-                                       OUTPUT_UNITS[o], text, shown)
-    files += figures.equipment_vs_structure(out_dir, times, result.series, cases, text, shown)
-    files += figures.spectra_of(out_dir, summary, text, shown)
-    return files
+    jobs = ([(figures.ground_motion, (out_dir, times, result.ground, scenario.motion_info,
+                                      text, shown))]
+            + [(figures.output_panels, (out_dir, times, result.series, cases, o,
+                                        OUTPUT_UNITS[o], text, shown)) for o in scenario.outputs]
+            + [(figures.equipment_vs_structure, (out_dir, times, result.series, cases, text,
+                                                 shown)),
+               (figures.spectra_of, (out_dir, summary, text, shown))])
+    return figures.drawn(jobs, first=[len(jobs) - 1])  # the floor spectra: the slowest
 
 
 def table_lines(summary):
