@@ -85,6 +85,8 @@ class GroundMotionSource(runtime.Slave):
         start = state.get("start")
         if isinstance(start, bool) or not isinstance(start, (int, float)):
             raise runtime.ModelError(f"start time {start!r} is not a number")
+        if start - start != 0.0:
+            raise runtime.ModelError(f"start time {start!r} is not finite")
         self.start_time = float(start)
         scale = self._v[_SCALE]
         if isinstance(self._record, Record) and math.isfinite(scale):

@@ -15,8 +15,12 @@ pythonfmu 0.7.0's C++ wrapper mishandles references on its error path: when a me
 ``handle_py_exception`` releases the class, the instance and its log list, and the destructor
 releases them again. ``_fail`` adds one unowned reference to each before any exception leaves
 an FMI entry point, so a failed instance can be freed and the next one created safely. The
-wrapper can return only fmi2OK, fmi2Discard (``do_step`` returns False) and fmi2Fatal (an
-exception), so what FMI 2.0 classes as fmi2Error comes back as fmi2Fatal, with the log line.
+wrapper turns every exception into fmi2Fatal (``do_step`` returning False is fmi2Discard), so
+what FMI 2.0 classes as fmi2Error comes back as fmi2Fatal. Its one log line for it is
+"Fatal py exception encountered: [<call>] PyObject_CallMethod" and the exception's repr, read
+after it has flushed the log list: a queued message makes CPython drop the pending exception
+there (``_PyType_Lookup`` clears it on the attribute look-ups of each message), which left
+"unknown error". So a refusal queues nothing: its message is the exception's repr.
 """
 
 import ctypes
@@ -26,7 +30,7 @@ import sys
 from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
-from .variables import BOOLEAN, INPUT, INTEGER, PARAMETER, REAL
+from .variables import BOOLEAN, INPUT, INTEGER, OUTPUT, PARAMETER, REAL
 
 _py_incref = ctypes.pythonapi.Py_IncRef
 _py_incref.argtypes = [ctypes.py_object]
@@ -37,15 +41,17 @@ INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED = 1, 2, 4, 8
 ANY = INSTANTIATED | INITIALIZATION | STEP_COMPLETE | TERMINATED
 STATE_NAMES = {INSTANTIATED: "instantiated", INITIALIZATION: "initialisation",
                STEP_COMPLETE: "step", TERMINATED: "terminated"}
-#: where each call may be made. Getters, fmi2Terminate and the FMU-state calls are accepted in
-#: every state (a master may read calculated parameters early, and tear down after a failure).
+#: where each call may be made (FMI 2.0 table 4.3, as the native FMU's masks): getters and the
+#: FMU-state calls are accepted in every state (a master may read calculated parameters early);
+#: fmi2Terminate ends a run that was initialised, once; inputs are not set after it
 ALLOWED = {
     "fmi2SetupExperiment": INSTANTIATED,
     "fmi2EnterInitializationMode": INSTANTIATED,
     "fmi2ExitInitializationMode": INITIALIZATION,
     "fmi2DoStep": STEP_COMPLETE,
+    "fmi2Terminate": STEP_COMPLETE,
     "set parameter": INSTANTIATED | INITIALIZATION,
-    "set input": ANY,
+    "set input": INSTANTIATED | INITIALIZATION | STEP_COMPLETE,
 }
 _NEXT = {"fmi2EnterInitializationMode": INITIALIZATION,
          "fmi2ExitInitializationMode": STEP_COMPLETE}
@@ -61,7 +67,11 @@ _ACCEPTS = {REAL: lambda x: isinstance(x, float) or (
 
 
 class FmuFailure(RuntimeError):
-    """Raised out of an FMI entry point: pythonfmu reports it as fmi2Fatal."""
+    """Raised out of an FMI entry point: pythonfmu reports it as fmi2Fatal, logging its repr,
+    which is the message itself."""
+
+    def __repr__(self):
+        return str(self)
 
 
 class ModelError(ValueError):
@@ -143,11 +153,11 @@ class Slave(Fmi2Slave):
 
     # -- failures ------------------------------------------------------------------------------
 
-    def _fail(self, message, status=Fmi2Status.error):
-        """Log ``message`` and return the exception to raise out of an FMI entry point."""
+    def _fail(self, message):
+        """The exception to raise out of an FMI entry point; the wrapper logs ``message`` (its
+        repr) with fmi2Fatal. Nothing is queued (see the module docstring)."""
         for obj in (type(self), self, self.log_queue):
             _py_incref(obj)  # consumed by the wrapper's double release on its error path
-        self.log(message, status)  # (after the references: nothing between them can leave)
         return FmuFailure(message)
 
     def _require(self, function, allowed=None):
@@ -209,6 +219,8 @@ class Slave(Fmi2Slave):
                 raise self._fail(f"{function}: {var.name} is not an input or a parameter and "
                                  f"cannot be set (value {value!r})")
             if not self._state & ALLOWED["set " + var.causality]:
+                if var.causality == INPUT:
+                    self._require(function, ALLOWED["set input"])
                 raise self._fail(f"{function}: parameter {var.name} is fixed after "
                                  f"initialisation (value {value!r} refused)")
         convert = _CONVERT[kind]
@@ -218,8 +230,9 @@ class Slave(Fmi2Slave):
 
     def set_real(self, vrs, values):
         try:  # (free in CPython 3.11+: no set-up cost on the per-step path)
-            if vrs in self._FAST_VRS and len(values) == len(vrs):  # the per-step path: inputs
-                self._v[vrs[0]:vrs[-1] + 1] = values  # (settable in any state)
+            if (vrs in self._FAST_VRS and len(values) == len(vrs)  # the per-step path: inputs
+                    and self._state & ALLOWED["set input"]):
+                self._v[vrs[0]:vrs[-1] + 1] = values
                 return
         except BaseException as err:  # e.g. KeyboardInterrupt, MemoryError
             raise self._fail(f"fmi2SetReal: unexpected {type(err).__name__}: {err}") from err
@@ -240,6 +253,8 @@ class Slave(Fmi2Slave):
     @entry_point
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self._require("fmi2SetupExperiment")
+        if start_time - start_time != 0.0:  # NaN or +-inf
+            raise self._fail(f"fmi2SetupExperiment: start time {start_time!r} is not finite")
         self.start_time = float(start_time)
         self._stale = True
 
@@ -275,6 +290,7 @@ class Slave(Fmi2Slave):
 
     @entry_point
     def terminate(self):
+        self._require("fmi2Terminate")
         self._state = TERMINATED
 
     # -- FMU state: the value array, the FMI state and the model's extra state -----------------
@@ -312,6 +328,8 @@ class Slave(Fmi2Slave):
         for var, x in zip(self.VARIABLES, values):
             if not _ACCEPTS[var.type](x):
                 return f"{var.name} = {x!r} is not a {var.type}"
+            if var.causality == OUTPUT and x - x != 0.0:  # a step never leaves one (it is
+                return f"{var.name} = {x!r} is not finite"  # discarded instead)
         if state.get("state") not in STATE_NAMES:
             return f"unknown FMI state {state.get('state')!r}"
         return None

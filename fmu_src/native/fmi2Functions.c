@@ -158,9 +158,11 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
         return NULL;
     }
     if (!guid || strcmp(guid, MODEL_GUID) != 0) {
-        cb->logger(cb->componentEnvironment, name, fmi2Error, "logStatusError",
-                   "fmi2Instantiate: GUID %s does not match this FMU's %s",
-                   guid ? guid : "(null)", MODEL_GUID);
+        /* formatted here, as every message: a logger need not apply printf formatting */
+        char msg[300];
+        snprintf(msg, sizeof msg, "fmi2Instantiate: GUID %.120s does not match this FMU's %s",
+                 guid ? guid : "(null)", MODEL_GUID);
+        cb->logger(cb->componentEnvironment, name, fmi2Error, "logStatusError", msg);
         return NULL;
     }
     inst = (Instance *)cb->allocateMemory(1, sizeof(Instance));
@@ -367,8 +369,8 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     Instance *inst = (Instance *)c;
     size_t j;
     if (!inst) return fmi2Error;
-    if (allowed(inst, "fmi2SetRealInputDerivatives", S_INITIALIZATION | S_STEP_COMPLETE)
-        != fmi2OK) return fmi2Error;
+    /* FMI 2.0 table 4.3: instantiated, initialisation and step complete, as an input */
+    if (allowed(inst, "fmi2SetRealInputDerivatives", S_SET_INPUT) != fmi2OK) return fmi2Error;
     if (n && (!vr || !order || !value))
         return error(inst, "%s: %s", "fmi2SetRealInputDerivatives", "null array");
     for (j = 0; j < n; j++) {
@@ -502,13 +504,39 @@ static void snapshot(const Instance *inst, Snapshot *s) {
     s->checksum = checksum(s);
 }
 
-static fmi2Status restore(Instance *inst, const Snapshot *s, const char *function) {
-    char msg[300];
+/* Why s is not a state of this FMU (into why), or NULL: its bytes (magic, version, size,
+ * checksum), its FMI state, then values no run reaches: a step never leaves an output that is
+ * not finite (it is discarded instead), and the times are finite. A valid checksum says only
+ * that the bytes are as written, not by whom. */
+static const char *state_problem(const Snapshot *s, char *why, size_t size) {
+    int vr;
+    char text[40];
     if (s->magic != STATE_MAGIC || s->version != STATE_VERSION || s->size != sizeof *s ||
         s->checksum != checksum(s))
-        return error(inst, "%s: %s", function, "not a state of this FMU (corrupted)");
+        return "not a state of this FMU (corrupted)";
     if (!(s->state & (S_INSTANTIATED | S_INITIALIZATION | S_STEP_COMPLETE | S_TERMINATED)))
-        return error(inst, "%s: %s", function, "not a state of this FMU (FMI state)");
+        return "not a state of this FMU (FMI state)";
+    for (vr = VR_FIRST_OUTPUT; vr <= VR_LAST_OUTPUT; vr++)
+        if (!isfinite(s->r[vr])) {
+            repr_double(s->r[vr], text, sizeof text);
+            snprintf(why, size, "not a state of this FMU (%s = %s is not finite)",
+                     VARS[vr].name, text);
+            return why;
+        }
+    if (!isfinite(s->start_time) || !isfinite(s->time)) {
+        int start = !isfinite(s->start_time);
+        repr_double(start ? s->start_time : s->time, text, sizeof text);
+        snprintf(why, size, "not a state of this FMU (its %s time %s is not finite)",
+                 start ? "start" : "last successful", text);
+        return why;
+    }
+    return NULL;
+}
+
+static fmi2Status restore(Instance *inst, const Snapshot *s, const char *function) {
+    char msg[300];
+    const char *why = state_problem(s, msg, sizeof msg);
+    if (why) return error(inst, "%s: %s", function, why);
     if ((s->state & (S_STEP_COMPLETE | S_TERMINATED)) &&
         model_validate(s->r, s->i, msg, sizeof msg))
         return error(inst, "%s: %s", function, msg);
@@ -569,15 +597,15 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
                                    fmi2FMUstate *state) {
     Instance *inst = (Instance *)c;
     Snapshot s;
+    char msg[300];
+    const char *why;
     if (!inst || !state) return fmi2Error;
     if (!bytes || size != sizeof s)
         return error(inst, "%s: %s", "fmi2DeSerializeFMUstate",
                      "not a state of this FMU (wrong size: truncated?)");
     memcpy(&s, bytes, sizeof s);
-    if (s.magic != STATE_MAGIC || s.version != STATE_VERSION || s.size != sizeof s ||
-        s.checksum != checksum(&s))
-        return error(inst, "%s: %s", "fmi2DeSerializeFMUstate",
-                     "not a state of this FMU (corrupted)");
+    why = state_problem(&s, msg, sizeof msg);
+    if (why) return error(inst, "%s: %s", "fmi2DeSerializeFMUstate", why);
     if (!*state) *state = inst->cb.allocateMemory(1, sizeof s);
     if (!*state) return error(inst, "%s: %s", "fmi2DeSerializeFMUstate", "out of memory");
     memcpy(*state, &s, sizeof s);

@@ -21,11 +21,23 @@ from .process import _PENDING, DeferredSigint, guard_exit, raise_if_interrupted
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 
+#: how pythonfmu 0.7.0's wrapper begins its line for an exception (the FMU's message follows
+#: on the next line: fmu_src/runtime.py)
+_WRAPPER = "Fatal py exception encountered: "
+
+
+def _ours(message):
+    """The FMU's own words of a log message (one line)."""
+    if message.startswith(_WRAPPER) and "\n" in message:
+        message = message.split("\n", 1)[1]
+    return " ".join(message.split())
+
+
 class FmuError(RuntimeError):
     """An FMI call returned a status worse than warning; carries the FMU's log messages."""
 
     def __init__(self, function, status, messages):
-        text = "; ".join(m for _, _, m in messages[-3:]) or "no log message"
+        text = "; ".join(_ours(m) for _, _, m in messages[-3:]) or "no log message"
         super().__init__(f"{function} returned {STATUS[status] if 0 <= status < 6 else status}: "
                          f"{text}")
         self.function, self.status, self.messages = function, status, messages

@@ -285,8 +285,13 @@ def test_c_host_gets_the_fmus_log_messages(c_host, unzipped, model, elcentro, li
                                             PYTHONHOME=str(stdlib_home)),
                          capture_output=True, text=True, timeout=60)
     assert run.returncode == 3, (run.returncode, run.stdout, run.stderr)
-    assert ("[LOG Error logStatusError] c_host: fmi2ExitInitializationMode: parameter "
-            "equipment.mass = -1.0 is invalid: it must be positive") in run.stderr, run.stderr
+    # pythonfmu 0.7.0 logs every exception as one fmi2Fatal line of its own, the exception's
+    # repr (our message) on its second line (issue 20: it said "unknown error" while our line
+    # was queued before it, see fmu_src/runtime.py)
+    assert ("[LOG Fatal ] c_host: Fatal py exception encountered: [exitInitializationMode] "
+            "PyObject_CallMethod\nfmi2ExitInitializationMode: parameter equipment.mass = -1.0 "
+            "is invalid: it must be positive\n") in run.stderr, run.stderr
+    assert "unknown error" not in run.stderr
     # pythonfmu 0.7.0 maps the exception to fmi2Fatal (see test_fmi_behaviour.py)
     assert "host: fmi2ExitInitializationMode returned fmi2Fatal" in run.stderr, run.stderr
 
