@@ -52,9 +52,10 @@ class Check(NamedTuple):
     """One requirement on a parameter, as data (the C twin's check table is written from it).
 
     Holds when low <= x (low < x if ``open_low``) and x <= high; ``bound`` names a parameter
-    whose negative is the lower bound instead (``{bound}`` in ``text`` shows its value); the
-    check applies only where every condition of ``when`` ((name, "==" or ">", value), ...)
-    holds; ``finite``: "a finite number" is required first."""
+    whose negative is the lower bound instead (``{bound}`` in ``text`` shows its value),
+    ``upper`` one whose value is the upper bound (``{upper}``); the check applies only where
+    every condition of ``when`` ((name, "==" or ">", value), ...) holds; ``finite``: "a finite
+    number" is required first."""
     name: str
     text: str
     low: float = None
@@ -63,9 +64,13 @@ class Check(NamedTuple):
     finite: bool = True
     bound: str = None
     when: tuple = ()
+    upper: str = None
 
     def lower(self, p):
         return -p[self.bound] if self.bound else self.low
+
+    def higher(self, p):
+        return p[self.upper] if self.upper else self.high
 
     def applies(self, p):
         return all(p[n] == v if op == "==" else p[n] > v for n, op, v in self.when)
@@ -77,12 +82,12 @@ class Check(NamedTuple):
         x = p[self.name]
         if self.finite and not finite(x):
             return x, "a finite number"
-        low = self.lower(p)
+        low, high = self.lower(p), self.higher(p)
         ok = ((low is None or (x > low if self.open_low else x >= low)) and
-              (self.high is None or x <= self.high))
+              (high is None or x <= high))
         if ok:
             return None
-        return x, self.text.replace("{bound}", repr(low))
+        return x, self.text.replace("{bound}", repr(low)).replace("{upper}", repr(high))
 
 
 def positive(name, text="positive", **kw):
@@ -401,7 +406,15 @@ class BoucWen(Law):
         _k1_positive("Bouc-Wen"),
         Check("bearing.bouc_wen_gamma", "> -beta = {bound} (beta + gamma > 0 bounds the "
               "hysteretic displacement z)", open_low=True, finite=False,
-              bound="bearing.bouc_wen_beta"))
+              bound="bearing.bouc_wen_beta"),
+        # the dissipation rate k_h z (v_b - z'/A) = k_h z v_b |z/D_y|^n psi / A, psi = gamma +
+        # beta sgn(v_b z), is >= 0 in loading (v_b z > 0) iff beta + gamma >= 0 and in
+        # unloading iff gamma - beta <= 0; with beta < 0 (so gamma - beta > beta + gamma) the
+        # unloading Phi = A - |z/D_y|^n (gamma - beta) is negative below z_max: |z| grows
+        # without bound. gamma <= beta with beta + gamma > 0 gives beta > 0: both hold
+        Check("bearing.bouc_wen_gamma", "<= beta = {upper} (beta >= |gamma|: else |z| grows "
+              "while unloading (beta < 0) or unloading dissipates negative energy (gamma > "
+              "beta); Erlicher & Point 2004)", finite=False, upper="bearing.bouc_wen_beta"))
 
     def material(self, p):
         return BoucWenMaterial(p)
@@ -462,7 +475,7 @@ def declared_limits(name):
     out = {}
     for law in LAWS.values():
         for c in law.checks:
-            if c.name == name and not c.when and not c.bound:
+            if c.name == name and not c.when and not c.bound and not c.upper:
                 if c.low is not None:
                     out["min"] = c.low
                 if c.high is not None:

@@ -197,7 +197,7 @@ static int applies(const LawCheck *c, const double *r, const int *i) {
 /* 0 if the check holds (or does not apply), else 1 and msg */
 static int check_failed(const LawCheck *c, const double *r, const int *i, char *msg,
                         size_t size) {
-    double x, low;
+    double x, low, high;
     const char *mark;
     char text[300], bound[40];
     if (!applies(c, r, i)) return 0;
@@ -205,12 +205,15 @@ static int check_failed(const LawCheck *c, const double *r, const int *i, char *
     if (c->finite && !isfinite(x)) return param_invalid_real(msg, size, c->vr, x,
                                                              "a finite number");
     low = c->bound_vr >= 0 ? -r[c->bound_vr] : c->low;
+    high = c->upper_vr >= 0 ? r[c->upper_vr] : c->high;
     if ((!(c->has_low || c->bound_vr >= 0) || (c->open_low ? x > low : x >= low)) &&
-        (!c->has_high || x <= c->high))
+        (!(c->has_high || c->upper_vr >= 0) || x <= high))
         return 0;
-    mark = strstr(c->text, "{bound}");  /* the bound's value, as Python's repr */
+    /* the bound's value, as Python's repr, for {bound} or {upper} (a text has one of them) */
+    mark = strstr(c->text, "{bound}");
+    if (!mark) mark = strstr(c->text, "{upper}");
     if (mark) {
-        repr_double(low, bound, sizeof bound);
+        repr_double(mark[1] == 'b' ? low : high, bound, sizeof bound);
         snprintf(text, sizeof text, "%.*s%s%s", (int)(mark - c->text), c->text, bound,
                  mark + strlen("{bound}"));
     } else {

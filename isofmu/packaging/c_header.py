@@ -108,10 +108,12 @@ def law_table_header(laws, variables, guard="ISOFMU_LAW_TABLE_H"):
               "LawFamily;",
               "typedef enum { WHEN_EQ, WHEN_GT } WhenOp;",
               "/* one requirement (laws.Check): holds when low <= x (low < x if open_low; low = "
-              "-r[bound_vr] if bound_vr >= 0) and x <= high, where every condition holds */",
+              "-r[bound_vr] if bound_vr >= 0) and x <= high (high = r[upper_vr] if upper_vr >= "
+              "0), where every condition holds */",
               "typedef struct {",
               "    int vr; const char *text; int finite;",
               "    int has_low; double low; int open_low; int bound_vr; int has_high; double high;",
+              "    int upper_vr;",
               "    int n_when; int when_vr[3]; WhenOp when_op[3]; double when_value[3];",
               "} LawCheck;",
               "typedef struct {",
@@ -127,7 +129,7 @@ def law_table_header(laws, variables, guard="ISOFMU_LAW_TABLE_H"):
                 f"    {{{index[c.name]}, {_c_string(c.text)}, {int(c.finite)}, "
                 f"{int(c.low is not None)}, {_c_double(c.low)}, {int(c.open_low)}, "
                 f"{index[c.bound] if c.bound else -1}, {int(c.high is not None)}, "
-                f"{_c_double(c.high)}, {len(c.when)}, "
+                f"{_c_double(c.high)}, {index[c.upper] if c.upper else -1}, {len(c.when)}, "
                 "{" + ", ".join(str(index[w[0]]) if w[0] else "-1" for w in when) + "}, "
                 "{" + ", ".join(_OPS[w[1]] for w in when) + "}, "
                 "{" + ", ".join(_c_double(w[2]) for w in when) + "}},")

@@ -115,6 +115,7 @@ def fmu_failure(runner, accel, step, params):
     {"structure.mass": -1.0}, {"substeps": 0}, {"integrator": 3},
     {"bearing.model": 6}, {"bearing.model": 3, "integrator": 2},
     {"bearing.model": 5, "bearing.bouc_wen_beta": 0.2, "bearing.bouc_wen_gamma": -0.2},
+    {"bearing.model": 5, "bearing.bouc_wen_beta": -10.0, "bearing.bouc_wen_gamma": 10.5},
 ])
 def test_invalid_parameters_are_refused_in_the_fmus_words(library, runner, params):
     message, _ = fmu_failure(runner, np.zeros(3), H, params)

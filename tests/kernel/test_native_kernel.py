@@ -219,6 +219,8 @@ def random_bearing(rng, law, integrator, substeps):
               "bearing.bouc_wen_n": rng.uniform(1.0, 4.0),
               "bearing.bouc_wen_beta": rng.uniform(0.2, 0.8),
               "bearing.bouc_wen_gamma": rng.uniform(-0.1, 0.6)})
+    # admissible (issue 20: beta >= |gamma|), the draws as before
+    p["bearing.bouc_wen_gamma"] = min(p["bearing.bouc_wen_gamma"], p["bearing.bouc_wen_beta"])
     if law in (2, 5):
         p["bearing.stiffness"] *= 10.0  # the initial stiffness of a lead-rubber bearing
     elif integrator == 2 or rng.uniform() < 0.5:
@@ -264,6 +266,8 @@ def test_bearing_steps_equal_the_python_kernel_over_el_centro(native, elcentro_s
     {"bearing.model": 5, "bearing.bouc_wen_gamma": -math.nan},
     {"bearing.model": 5, "bearing.bouc_wen_beta": 0.2, "bearing.bouc_wen_gamma": -0.2},
     {"bearing.model": 5, "bearing.bouc_wen_beta": -0.7, "bearing.bouc_wen_gamma": 0.3},
+    {"bearing.model": 5, "bearing.bouc_wen_beta": -10.0, "bearing.bouc_wen_gamma": 10.5},
+    {"bearing.model": 5, "bearing.bouc_wen_beta": 0.3, "bearing.bouc_wen_gamma": 0.6},
 ])
 def test_bearing_validation_messages_equal_the_python_kernel(native, params):
     refused_alike(native, dict(interface.DEFAULTS, **params))

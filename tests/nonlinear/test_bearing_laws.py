@@ -249,6 +249,11 @@ def test_fmu_state_round_trips_continue_bit_identically(fmu_path, code, integrat
     ({"bearing.model": 5, "bearing.bouc_wen_a": -1.0}, ["bearing.bouc_wen_a = -1.0", "positive"]),
     ({"bearing.model": 5, "bearing.bouc_wen_gamma": -0.5},
      ["bearing.bouc_wen_gamma = -0.5", "> -beta = -0.5", "beta + gamma > 0"]),
+    # issue 20: beta + gamma > 0 alone let z grow without bound (dissipating -8.6e8 J)
+    ({"bearing.model": 5, "bearing.bouc_wen_beta": -10.0, "bearing.bouc_wen_gamma": 10.5},
+     ["bearing.bouc_wen_gamma = 10.5", "<= beta = -10.0", "beta >= |gamma|"]),
+    ({"bearing.model": 5, "bearing.bouc_wen_beta": 0.3, "bearing.bouc_wen_gamma": 0.6},
+     ["bearing.bouc_wen_gamma = 0.6", "<= beta = 0.3", "negative energy"]),
 ])
 def test_bad_bearing_parameters_fail_initialisation_with_one_line(fmu_path, params, words):
     with FmuRunner(fmu_path) as r:
@@ -272,6 +277,8 @@ def _violation(code, check):
     full.update(p)
     if check.bound:
         value = -full[check.bound] - 1.0
+    elif check.upper:
+        value = full[check.upper] + 1.0
     elif check.low is not None:
         value = check.low if check.open_low else check.low - 1.0
     elif check.high is not None:
@@ -282,7 +289,9 @@ def _violation(code, check):
         value = full[check.name]  # the condition itself is the failure (a rigid stick)
     p[check.name] = value
     low = -full[check.bound] if check.bound else None
-    text = "a finite number" if value != value else check.text.replace("{bound}", repr(low))
+    high = full[check.upper] if check.upper else None
+    text = "a finite number" if value != value else \
+        check.text.replace("{bound}", repr(low)).replace("{upper}", repr(high))
     return p, f"parameter {check.name} = {value!r} is invalid: it must be {text}"
 
 

@@ -24,8 +24,9 @@ SHAPES = {"n=1, beta=gamma": {},
           "n=2.5, beta>gamma, damped": {"bearing.bouc_wen_n": 2.5, "bearing.bouc_wen_beta": 0.7,
                                          "bearing.bouc_wen_gamma": 0.3,
                                          "bearing.damping": 2.0e4},
-          "A=0.8, gamma>beta": {"bearing.bouc_wen_a": 0.8, "bearing.bouc_wen_beta": 0.3,
-                                "bearing.bouc_wen_gamma": 0.6}}
+          # (was gamma > beta = 0.3, gamma 0.6: outside the admissible range since issue 20)
+          "A=0.8, gamma<0": {"bearing.bouc_wen_a": 0.8, "bearing.bouc_wen_beta": 0.6,
+                             "bearing.bouc_wen_gamma": -0.2}}
 
 
 def scipy_reference(p, samples, dt):
@@ -123,7 +124,7 @@ def test_newmark_converges_to_the_exact_integrator(elcentro_scaled):
 
 
 LAWS = st.sampled_from([BOUC_WEN, dict(BOUC_WEN, **SHAPES["n=2.5, beta>gamma, damped"]),
-                        dict(BOUC_WEN, **SHAPES["A=0.8, gamma>beta"]),
+                        dict(BOUC_WEN, **SHAPES["A=0.8, gamma<0"]),
                         dict(BOUC_WEN, **{"bearing.bouc_wen_n": 20.0})])
 
 
@@ -146,5 +147,6 @@ def test_no_nan_and_z_stays_within_its_bound(law, integrator, h, pga, seed):
         assert np.all(np.isfinite(buf))
         assert abs(buf[COL["bearing.slip_state"]]) <= 1.0 + 1e-6
         energy.append(buf[COL["bearing.dissipated_energy"]])
-    assert np.all(np.diff(energy) >= -1e-9 * max(energy[-1], 1e-300)) or \
-        law.get("bearing.bouc_wen_gamma", 0.5) > law.get("bearing.bouc_wen_beta", 0.5)
+    # (every admissible law: gamma > beta, which dissipated a negative energy while unloading,
+    # is refused since issue 20)
+    assert np.all(np.diff(energy) >= -1e-9 * max(energy[-1], 1e-300))

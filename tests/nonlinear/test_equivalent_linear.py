@@ -286,7 +286,7 @@ def bouc_wen_reference_cycle(p, d):
 
 @pytest.mark.parametrize("shape", [{}, {"bearing.bouc_wen_n": 2.0},
                                    {"bearing.bouc_wen_n": 1.5, "bearing.bouc_wen_a": 0.8,
-                                    "bearing.bouc_wen_beta": 0.3, "bearing.bouc_wen_gamma": 0.6}])
+                                    "bearing.bouc_wen_beta": 0.6, "bearing.bouc_wen_gamma": 0.3}])
 @pytest.mark.parametrize("d", [0.004, 0.03, 0.1])
 def test_bouc_wen_at_an_amplitude_is_its_steady_cycle(shape, d):
     """Bouc-Wen's equivalent linear bearing at D is its steady cycle's: k_eff = F(D)/D with
