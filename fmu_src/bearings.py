@@ -40,8 +40,8 @@ Centro); Newmark-beta the backward-Euler z of OpenSees' BoucWen with its consist
 
 import math
 
-from .constants import (BW_DEPTH, BW_RATE, BW_RHO_STEPS, BW_SPLIT, EVENT_TOL, MAX_EVENTS,
-                        MAX_SUBSTEPS, NEWTON_ITERATIONS, NEWTON_TOL, TAYLOR_DEGREE)
+from .constants import (BW_BUDGET, BW_DEPTH, BW_RATE, BW_RHO_STEPS, BW_SPLIT, EVENT_TOL,
+                        MAX_EVENTS, MAX_SUBSTEPS, NEWTON_ITERATIONS, NEWTON_TOL, TAYLOR_DEGREE)
 from .kernel import N_OUTPUTS, matrices, output_rows, state_space
 from .laws import SMOOTH, law_of
 from .linalg import balanced_norm, expm, horner, matvec, solve3
@@ -60,6 +60,35 @@ _WRITTEN = tuple(OUTPUT_NAMES.index(name) for name in (
 #: the running peaks, read in this order (_WRITTEN's)
 _PEAKS = _WRITTEN[7:13]
 _XB, _VB = 2, 5  # base displacement and velocity in the state
+
+
+class StepBudget(ValueError):
+    """A step size whose substeps exceed the budget of one step (constants.MAX_SUBSTEPS): the
+    message says how many it needs and why."""
+
+
+def _substeps(per_rho, rho, h, substeps, kind):
+    """Substeps of at most 1/(per_rho rho) per user substep of a step h (1 for a NaN or zero
+    rate, as the C twin's ceil), or StepBudget when a step needs more than MAX_SUBSTEPS."""
+    x = per_rho * rho * h / substeps
+    if not x > 0.0:
+        return 1
+    if x > MAX_SUBSTEPS or math.ceil(x) * substeps > MAX_SUBSTEPS:
+        need = x * substeps if x > MAX_SUBSTEPS else float(math.ceil(x) * substeps)
+        raise StepBudget(f"it needs {need:.3g} {kind} (rho = {rho:.3g} rad/s, the stiffest "
+                         f"mode's), more than {MAX_SUBSTEPS}")
+    return math.ceil(x)
+
+
+def _chatter(p, mat):
+    """Why an EPP law's step is discarded after MAX_EVENTS events: the element's strength or
+    elastic range too small for the motion, with the law's parameters of it."""
+    law = law_of(p)
+    size = (f"a strength F_p = {mat.f_p!r} N" if mat.rigid or not mat.k_p > 0.0 else
+            f"an elastic range F_p/k_p = {mat.f_p / mat.k_p!r} m")
+    names = ", ".join(f"{n} = {p[n]!r}" for n in law.strength_parameters)
+    return (f"the {law.name} bearing changed state more than {MAX_EVENTS} times in one step "
+            f"(chatter: {size} is too small to follow; {names})")
 
 
 def _write(buf, off, z, values):
@@ -260,9 +289,7 @@ def exact_stepper(p, h):
     mat = Material(p)
     # event-detection substeps of at most 1/rho inside each of the user's substeps (the peaks
     # are tracked at the user's substeps, as for the linear law)
-    per = max(1, math.ceil(mat.rho * h / p["substeps"]))
-    if per * p["substeps"] > MAX_SUBSTEPS:
-        raise ValueError(f"it needs more than {MAX_SUBSTEPS} event-detection substeps")
+    per = _substeps(1, mat.rho, h, p["substeps"], "event-detection substeps of at most 1/rho")
     n = p["substeps"] * per
     hs = h / n
     maps = {}
@@ -273,6 +300,8 @@ def exact_stepper(p, h):
     k_lin, c_b = mat.k_lin, mat.c_b
     f_p, free, tol = mat.f_p, mat.free, EVENT_TOL * h
     ev = {m: (mat.events(m), mat.offset(m)) for m in (-1, 0, 1)}
+    chatter = _chatter(p, mat)
+    segments = [0]  # Taylor segments (located events) of the step so far: MAX_EVENTS at most
 
     def advance(z, mode, x_p, a0, r, tau, energy):
         """One substep from state z in mode: (z, mode, x_p, energy) or None (chatter)."""
@@ -289,7 +318,8 @@ def exact_stepper(p, h):
                 x_p = zn[_XB] - (0.0 if mat.rigid else mode * f_p / mat.k_p)
             return zn, mode, x_p, energy
         remaining = tau
-        for _ in range(MAX_EVENTS):
+        while segments[0] < MAX_EVENTS:
+            segments[0] += 1
             d = _taylor(mat.aug[mode == 0], w, remaining)
             found = _first_event(d, rows, offs, remaining, tol)
             t = remaining if found is None else found[0]
@@ -322,9 +352,11 @@ def exact_stepper(p, h):
         elif mode == 0 and mat.rigid:
             z[_VB] = 0.0  # stuck means v_b = 0
         start = 0.0
+        segments[0] = 0
         for j, tau in enumerate(ends):
             got = advance(z, mode, x_p, ag + r * start, r, tau - start, energy)
             if got is None:
+                step.why = chatter
                 return False
             z, mode, x_p, energy = got
             start = tau
@@ -334,8 +366,10 @@ def exact_stepper(p, h):
             w = list(z) + [a, r, mat.constant(mode, x_p)]
             f_b = k_lin * z[_XB] + c_b * z[_VB] + mat.epp_force(mode, w, x_p)
             acc, peaks = _track(out, z, f_b, peaks)
+        step.why = None
         return _finish(buf, off, out, z, acc, f_b, peaks, x_p, mode, energy)
 
+    step.why = None  # why the last step was discarded, if not for an output not finite
     return step
 
 
@@ -421,9 +455,8 @@ def smooth_stepper(p, h):
     m, k, c = matrices(q)
     tangent = dict(q, **{"bearing.stiffness": bw.k_lin + bw.k_h * bw.a})
     rho = balanced_norm(state_space(tangent)[0])
-    per = max(1, math.ceil(BW_RHO_STEPS * rho * h / p["substeps"]))
-    if per * p["substeps"] > MAX_SUBSTEPS:
-        raise ValueError(f"it needs more than {MAX_SUBSTEPS} event-detection substeps")
+    per = _substeps(BW_RHO_STEPS, rho, h, p["substeps"],
+                    f"RK4 substeps of at most 1/({BW_RHO_STEPS} rho)")
     n = p["substeps"] * per
     out = _outputs_of(p, bw.k_lin)
     k_lin, k_h, c_b, a_bw = bw.k_lin, bw.k_h, p["bearing.damping"], bw.a
@@ -433,6 +466,11 @@ def smooth_stepper(p, h):
 
     (k0, k1, k2), (c0, c1, c2), (m0, m1, m2) = k, c, m
     phi = bw.phi
+    budget = BW_BUDGET * n  # RK4 steps of one communication step at most (the halvings)
+    spent = [0]
+    over = (f"the Bouc-Wen bearing needed more than {budget} RK4 substeps in one step (its bound "
+            f"z_max = {bw.z_max!r} m is small for the motion; bearing.yield_force = "
+            f"{p['bearing.yield_force']!r})")
 
     def rhs(y, ag):
         """y' (the sums unrolled, in the order of sum() over j: the C twin's)."""
@@ -455,6 +493,9 @@ def smooth_stepper(p, h):
                 for x, d1, d2, d3, d4 in zip(y, k1, k2, k3, k4)]
 
     def advance(y, k1, a0, r, hs, depth):
+        spent[0] += 1
+        if spent[0] > budget:
+            raise _OverBudget
         y1 = rk4(y, k1, a0, r, hs)
         if depth < BW_DEPTH and (abs(y1[6] - y[6]) > split or y1[5] * y[5] < 0.0
                                  or y1[6] * y[6] < 0.0
@@ -471,17 +512,28 @@ def smooth_stepper(p, h):
         peaks = tuple(buf[off + i] for i in _PEAKS)
         y = buf[off:off + 6] + [buf[off + _XB] - buf[off + _I_XP], buf[off + _I_ENERGY]]
         start = 0.0
+        spent[0] = 0
         for j, tau in enumerate(ends):
-            y = advance(y, rhs(y, ag + r * start), ag + r * start, r, tau - start, 0)
+            try:
+                y = advance(y, rhs(y, ag + r * start), ag + r * start, r, tau - start, 0)
+            except _OverBudget:
+                step.why = over
+                return False
             start = tau
             if j not in tracked:
                 continue
             f_b = k_lin * y[_XB] + c_b * y[_VB] + k_h * y[6]
             acc, peaks = _track(out, y, f_b, peaks)
         z = y[:6]
+        step.why = None
         return _finish(buf, off, out, z, acc, f_b, peaks, z[_XB] - y[6], y[6] / bw.z_max, y[7])
 
+    step.why = None
     return step
+
+
+class _OverBudget(Exception):
+    """A Bouc-Wen step past its RK4 budget (leaves the halvings at once)."""
 
 
 def stepper(p, h):

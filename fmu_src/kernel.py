@@ -26,10 +26,11 @@ The fixed-base variant (eq. 22.14) keeps the six-entry state with x_b = v_b = 0 
 
 import math
 
+from .constants import CONDITION_BOUND, CONDITION_PERIOD
 from .laws import ParameterError, finite
 from .linalg import eigvals_symmetric, expm, solve  # noqa: F401 (expm: the kernel's)
-from .structure_interface import (EXACT, INTEGRATORS, MASSES, NEWMARK, OUTPUT_NAMES, PHYSICAL,
-                                  RUNNING_PEAKS)
+from .structure_interface import (DEFAULTS, EXACT, INTEGRATORS, MASSES, NEWMARK, OUTPUT_NAMES,
+                                  PHYSICAL, RUNNING_PEAKS)
 
 N_OUTPUTS = len(OUTPUT_NAMES)
 N_STATE = 6
@@ -74,6 +75,71 @@ def validate(p):
         if 2.0 * b < g:
             raise ParameterError("newmark_beta", b, f">= gamma/2 = {g / 2!r} (unconditional "
                                  "stability: 2 beta >= gamma >= 1/2)")
+
+
+#: the degrees of freedom of eq. 22.11, each with its mass and the springs and dashpots of its
+#: row of K and C (None: the bearing's, the law's stiffness parameters)
+DOFS = (("equipment", "equipment.mass", ("equipment.stiffness",), ("equipment.damping",)),
+        ("superstructure", "structure.mass", ("structure.stiffness", "equipment.stiffness"),
+         ("structure.damping", "equipment.damping")),
+        ("base mat", "base.mass", ("structure.stiffness", None),
+         ("structure.damping", "bearing.damping")))
+
+
+def validate_conditioning(p, k_b, bearing):
+    """Raise ParameterError where the parameter set is beyond the conditioning bound of double
+    precision (constants.CONDITION_BOUND): its fastest mode more than that many times as stiff
+    as omega_1 (eq. 22.12), kappa = max((omega_n / omega_1)^2, max_i c_ii / (m_i omega_1)), with
+    the bearing's stiffness k_b (the law's initial one) and omega_1 at least 2 pi /
+    CONDITION_PERIOD. A light or stiff part is quasi-static there: its accelerations are
+    differences of spring forces that nearly cancel (and its exact map's slow part a 1e-15 of
+    the scaled generator's). The message names the parameter of the fastest degree of freedom
+    (the largest K_ii / (m_i omega_1^2) or c_ii / (m_i omega_1)) furthest from Table 22.2
+    (|log10| of its ratio to the default; ``bearing``: the law's parameters of k_b). Every
+    max is written out as the C twin's (NaN compares false in both)."""
+    q = dict(p, **{"bearing.stiffness": k_b})
+    m, k, c = matrices(q)
+    n = len(m)
+    w = natural_frequencies(q)  # (products only: inf, not OverflowError, past the range)
+    bad = any(x != x for x in w)  # NaN: the eigenvalues overflowed (their order is then moot)
+    floor = 2.0 * math.pi / CONDITION_PERIOD
+    w_ref = w[0] if w[0] > floor and not bad else floor
+    w_n = w[0]
+    for x in w[1:]:
+        if x > w_n:
+            w_n = x
+    w_n = w_n / w_ref
+    kappa = w_n * w_n
+    ratio = []
+    for i in range(n):
+        stiff, damped = k[i][i] / m[i] / (w_ref * w_ref), c[i][i] / m[i] / w_ref
+        ratio.append(damped if damped > stiff else stiff)
+        if damped > kappa:
+            kappa = damped
+    if bad or not kappa - kappa == 0.0:
+        kappa = math.inf
+    if kappa <= CONDITION_BOUND:
+        return
+    dof = 0
+    for i in range(1, n):
+        if ratio[i] > ratio[dof]:
+            dof = i
+    where, mass, springs, dashpots = DOFS[dof]
+    candidates = [mass]
+    for name in springs + dashpots:
+        for x in (bearing if name is None else (name,)):
+            if p[x] > 0.0 and x not in candidates:
+                candidates.append(x)
+    blame, worst = mass, -1.0
+    for name in candidates:
+        ref = DEFAULTS[name] if DEFAULTS[name] > 0.0 else DEFAULTS["bearing.stiffness"]
+        off = abs(math.log10(p[name]) - math.log10(ref))
+        if off > worst:
+            blame, worst = name, off
+    raise ParameterError(blame, p[blame], (
+        f"such that its fastest mode (the {where}'s) is at most {CONDITION_BOUND:.0e} times as "
+        f"stiff as omega_1 = {w_ref:.4g} rad/s (here {kappa:.3g} times: its accelerations lose "
+        "up to 1e-14 of that to round-off; take it as rigid)"))
 
 
 # ----------------------------------------------------------------------------------------------

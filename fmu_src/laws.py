@@ -162,9 +162,13 @@ class BoucWenMaterial:
     def phi(self, z, dx):
         """Phi of Wen's z' = v_b Phi for the direction of dx (OpenSeesPy's signum: -1 at 0):
         A - |z / D_y|^n (gamma + beta sgn(dx z)). Written once: the RK4 of
-        bearings.smooth_stepper, the Newmark update and the cycle all call it."""
+        bearings.smooth_stepper, the Newmark update and the cycle all call it. A power past
+        the largest double is inf, as C's pow (Python's would raise OverflowError)."""
         psi = self.gamma + self.beta * (1.0 if dx * z > 0.0 else -1.0)
-        return self.a - (abs(z) / self.d_y) ** self.n * psi
+        try:
+            return self.a - (abs(z) / self.d_y) ** self.n * psi
+        except OverflowError:
+            return self.a - math.inf * psi
 
     def dphi(self, z, dx):
         """dPhi/dz (the Newmark update's Newton slope); 0 at z = 0."""
@@ -172,7 +176,11 @@ class BoucWenMaterial:
             return 0.0
         psi = self.gamma + self.beta * (1.0 if dx * z > 0.0 else -1.0)
         u = abs(z) / self.d_y
-        return -self.n * u ** (self.n - 1.0) * psi / self.d_y * (1.0 if z > 0.0 else -1.0)
+        try:
+            power = u ** (self.n - 1.0)
+        except OverflowError:
+            power = math.inf
+        return -self.n * power * psi / self.d_y * (1.0 if z > 0.0 else -1.0)
 
     def trial(self, x_b, x_b0, x_p):
         """Newmark: z at x_b by backward Euler from the committed z0 = x_b0 - x_p (as OpenSees'
@@ -264,6 +272,17 @@ class Law:
     checks = ()       # in the order they are checked (the first failing one is reported)
     #: the Newmark-beta refusal of a rigid stick: no tangent (the sliding laws)
     rigid_stick = False
+    #: the parameters of its initial stiffness (``initial_stiffness_of``), which a refusal
+    #: beyond the conditioning bound may name (kernel.validate_conditioning)
+    stiffness_parameters = ("bearing.stiffness",)
+    #: the parameters of its element's strength F_p (a chatter message names them)
+    strength_parameters = ()
+
+    def initial_stiffness_of(self, p):
+        """The stiffness the base carries at small amplitudes: the element's k_lin + k_p (a
+        rigid stick, k_p infinite, holds the base: it adds no mode of its own)."""
+        k_lin, k_p, _ = self.element(p)
+        return k_lin + (k_p if k_p < math.inf else 0.0)
 
     def element(self, p):
         """(k_lin, k_p, F_p): the linear spring and the EPP element (k_p = inf: rigid). A
@@ -331,6 +350,7 @@ class Bilinear(Law):
                "force, post-yield ratio, kinematic hardening) + c_b v_b")
     parameters = ("bearing.yield_force", "bearing.post_yield_ratio")
     checks = _YIELD + (_k1_positive("bilinear"),)
+    strength_parameters = ("bearing.yield_force", "bearing.post_yield_ratio")
 
     def element(self, p):
         """k_lin = alpha k_1, k_p = (1 - alpha) k_1, F_p = (1 - alpha) F_y: the elastic range
@@ -362,6 +382,8 @@ class Sliding(Law):
     parameters = ("bearing.friction_coefficient", "bearing.stick_stiffness")
     checks = (Check("bearing.friction_coefficient", ">= 0", low=0.0), _STICK)
     rigid_stick = True
+    stiffness_parameters = ("bearing.stick_stiffness",)
+    strength_parameters = ("bearing.friction_coefficient",)
 
     def restoring(self, p):
         return 0.0
@@ -386,6 +408,7 @@ class Pendulum(Sliding):
     parameters = Sliding.parameters + ("bearing.radius",)
     checks = (Check("bearing.friction_coefficient", ">= 0", low=0.0),
               positive("bearing.radius"), _STICK)
+    stiffness_parameters = ("bearing.radius", "bearing.stick_stiffness")
 
     def restoring(self, p):
         return weight(p) / p["bearing.radius"]

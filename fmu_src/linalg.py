@@ -6,6 +6,8 @@ fmu_src/native/linalg.c, operation for operation."""
 
 import math
 
+from .constants import EXPM_SQUARINGS
+
 
 def finite(x):
     """A real number (not a bool) that is neither NaN nor infinite."""
@@ -17,8 +19,8 @@ def eigvals_symmetric(a):
     n = len(a)
     a = [row[:] for row in a]
     for _ in range(100):
-        off = sum(a[i][j] ** 2 for i in range(n) for j in range(n) if i != j)
-        scale = sum(a[i][i] ** 2 for i in range(n)) or 1.0
+        off = sum(a[i][j] * a[i][j] for i in range(n) for j in range(n) if i != j)
+        scale = sum(a[i][i] * a[i][i] for i in range(n)) or 1.0
         if off <= 1e-32 * scale:
             break
         for p_ in range(n - 1):
@@ -93,23 +95,37 @@ def balance(a):
 def expm(a):
     """Matrix exponential: balancing, then scaling and squaring with a Taylor core
     (|A/2^s| <= 1/2; the truncated series of degree 20 leaves an error below 1e-25 relative
-    at that norm), then the balancing undone: expm(A) = D expm(D^-1 A D) D^-1."""
+    at that norm), then the balancing undone: expm(A) = D expm(D^-1 A D) D^-1.
+
+    Beyond EXPM_SQUARINGS squarings they run on F = e^B - I (e^2B - I = 2F + F^2), not on
+    e^B: a stiff mode (a light or heavily damped equipment, rho h ~ 1e14: fifty squarings)
+    scales the slow modes' part of B to ~1e-15, which I + B would round away; F keeps it to
+    full relative precision (issue 20: m_e = 1e-12 kg gave 60 % wrong accelerations, now
+    1e-13 of the map). With few squarings both are as exact; e^B keeps the earlier bits."""
     n = len(a)
     a, d = balance(a)
     norm = max(sum(abs(x) for x in row) for row in a)
     s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
     scale = 0.5 ** s
     a = [[x * scale for x in row] for row in a]
-    result = [[float(i == j) for j in range(n)] for i in range(n)]
-    term = [row[:] for row in result]
-    for k in range(1, 21):
-        term = [[x / k for x in row] for row in matmul(term, a)]
-        result = [[x + y for x, y in zip(r1, r2)] for r1, r2 in zip(result, term)]
+    direct = s <= EXPM_SQUARINGS
+    # the series of e^B (from I + B) or of F = e^B - I (from B)
+    e = [[float(i == j) + x for j, x in enumerate(row)] if direct else row[:]
+         for i, row in enumerate(a)]
+    term = a
+    for k in range(2, 21):
         if max(abs(x) for row in term for x in row) < 1e-18:
             break
+        term = [[x / k for x in row] for row in matmul(term, a)]
+        e = [[x + y for x, y in zip(r1, r2)] for r1, r2 in zip(e, term)]
     for _ in range(s):
-        result = matmul(result, result)
-    return [[result[i][j] * d[i] / d[j] for j in range(n)] for i in range(n)]
+        if direct:
+            e = matmul(e, e)
+        else:
+            e = [[2.0 * x + y for x, y in zip(r1, r2)] for r1, r2 in zip(e, matmul(e, e))]
+    if not direct:
+        e = [[float(i == j) + x for j, x in enumerate(row)] for i, row in enumerate(e)]
+    return [[e[i][j] * d[i] / d[j] for j in range(n)] for i in range(n)]
 
 
 def balanced_norm(a):

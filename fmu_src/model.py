@@ -14,16 +14,20 @@ from .structure_interface import DEFAULTS, PARAMETERS
 #: substeps' max, declared in the interface table: a step takes that many substeps, and
 #: 2**31 - 1 of them never ends
 MAX_SUBSTEPS = next(v.max for v in PARAMETERS if v.name == "substeps")
+_SLIP = kernel.OUTPUT_NAMES.index("bearing.slip_state")
 
 
 def validate(p):
     """Raise ParameterError for the first parameter the model cannot run with: the substeps
-    cap first (as the native FMU), then the structure's and the integrator's, then the law's."""
+    cap first (as the native FMU), then the structure's and the integrator's, then the law's,
+    then the set's conditioning in double precision (with the law's initial stiffness)."""
     n = p["substeps"]
     if isinstance(n, int) and not isinstance(n, bool) and n > MAX_SUBSTEPS:
         raise ParameterError("substeps", n, f"an integer from 1 to {MAX_SUBSTEPS}")
     kernel.validate(p)
     laws.validate(p)
+    law = laws.law_of(p)
+    kernel.validate_conditioning(p, law.initial_stiffness_of(p), law.stiffness_parameters)
 
 
 class Model:
@@ -75,9 +79,16 @@ class Model:
             return f"communication step size {h!r} must be positive and finite"
         try:
             hc, st = self._cached(h)
-            probe = [1.0] * kernel.N_OUTPUTS  # every coefficient of the map reaches it
+            # every coefficient of the map reaches the probe; a nonlinear bearing in its
+            # elastic (stuck) state there, unloaded (x_p = x_b), so that the probe tests the
+            # map, not a yielding state of its own (issue 20: F_y = 1e300 overflowed)
+            probe = [1.0] * kernel.N_OUTPUTS
+            probe[_SLIP] = 0.0
             finite = st(probe, 0, 1.0, 1.0) and all(x - x == 0.0 for x in probe)
-            why = None if finite else "its discrete map is not finite"
+            why = None if finite else (getattr(st, "why", None) or
+                                       "its discrete map is not finite")
+        except bearings.StepBudget as err:  # a step this long takes too many substeps
+            why = str(err)
         except (ArithmeticError, ValueError) as err:  # e.g. h * A overflows
             why = f"its discrete map cannot be computed ({type(err).__name__}: {err})"
         if why is not None:

@@ -64,6 +64,9 @@ class IsolatedStructureEquipment(runtime.Slave):
                 return why
         if k.step(v, _OUTPUTS, u, r):
             return True
+        why = getattr(k.step, "why", None)  # a nonlinear bearing's own reason (its budget)
+        if why:
+            return f"{why}; the step is discarded and the state kept"
         return (f"the state after the step is not finite (ground_acceleration = {u!r}, "
                 f"ground_acceleration_slope = {r!r}: an input too large for the model); the "
                 "step is discarded and the state kept")

@@ -140,3 +140,66 @@ def opensees_response(p, samples, dt, fixed_base=False, step=None):
     from isofmu.interop import opensees
     out = opensees.response(p, samples, dt, fixed_base, step=step)
     return np.array(out["time"]), np.array(out["x"]), np.array(out["a"])
+
+
+def decimal_foh_response(p, accel, h, digits=90):
+    """foh_response in decimal arithmetic of ``digits`` digits (the standard library's decimal):
+    the exact map of the augmented generator by scaling and squaring of a Taylor series, the
+    state stepped and the outputs formed there, rounded to float at the end. Parameters and
+    samples are taken exactly as the floats they are, so it is the problem's answer to far
+    below double precision, however stiff: the reference of the conditioning tests. Returns the
+    columns x (e, s, b), v (e, s, b), absolute a (e, s, b), drift x_s - x_b and deformation
+    x_e - x_s, one row per sample."""
+    from decimal import Decimal as D, localcontext
+    with localcontext() as ctx:
+        ctx.prec = digits
+        m = [D(p[n]) for n in ("equipment.mass", "structure.mass", "base.mass")]
+        ke, ks, kb = (D(p[n]) for n in ("equipment.stiffness", "structure.stiffness",
+                                        "bearing.stiffness"))
+        ce, cs, cb = (D(p[n]) for n in ("equipment.damping", "structure.damping",
+                                        "bearing.damping"))
+        K = [[ke, -ke, D(0)], [-ke, ks + ke, -ks], [D(0), -ks, ks + kb]]
+        C = [[ce, -ce, D(0)], [-ce, cs + ce, -cs], [D(0), -cs, cs + cb]]
+        N, hd = 8, D(h)
+        A = [[D(0)] * N for _ in range(N)]
+        for i in range(3):
+            A[i][3 + i] = hd
+            for j in range(3):
+                A[3 + i][j] = -K[i][j] / m[i] * hd
+                A[3 + i][3 + j] = -C[i][j] / m[i] * hd
+            A[3 + i][6] = -hd
+        A[6][7] = hd
+
+        def mul(a, b):
+            return [[sum(a[i][k] * b[k][j] for k in range(N)) for j in range(N)]
+                    for i in range(N)]
+
+        norm, s = max(sum(abs(x) for x in row) for row in A), 0
+        while norm > D("0.5"):
+            norm, s = norm / 2, s + 1
+        B = [[x / D(2) ** s for x in row] for row in A]
+        E = [[D(int(i == j)) for j in range(N)] for i in range(N)]
+        term = [row[:] for row in E]
+        tiny = D(10) ** -(digits - 5)
+        for k in range(1, 200):
+            term = [[x / k for x in row] for row in mul(term, B)]
+            E = [[x + y for x, y in zip(r1, r2)] for r1, r2 in zip(E, term)]
+            if max(abs(x) for row in term for x in row) < tiny:
+                break
+        for _ in range(s):
+            E = mul(E, E)
+        u = [D(float(x)) for x in accel]
+        z, rows = [D(0)] * 6, []
+
+        def out(z):
+            x, v = z[:3], z[3:]
+            a = [-sum(C[i][j] * v[j] + K[i][j] * x[j] for j in range(3)) / m[i]
+                 for i in range(3)]
+            return [float(t) for t in list(z) + a + [x[1] - x[2], x[0] - x[1]]]
+
+        rows.append(out(z))
+        for k in range(len(u) - 1):
+            w = z + [u[k], (u[k + 1] - u[k]) / hd]
+            z = [sum(E[i][j] * w[j] for j in range(N)) for i in range(6)]
+            rows.append(out(z))
+    return np.array(rows)

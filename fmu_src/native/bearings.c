@@ -125,7 +125,7 @@ void bearing_init(Bearing *b, const double *r, const int *i, const Structure *st
 }
 
 int bearing_maps(const Bearing *b, double h, BearingMap *map) {
-    double scaled[NW * NW], e[NW * NW], per;
+    double scaled[NW * NW], e[NW * NW], x, per;
     int stick, p, q;
     memset(map, 0, sizeof *map);
     if (b->newmark) {
@@ -135,11 +135,16 @@ int bearing_maps(const Bearing *b, double h, BearingMap *map) {
         return 0;
     }
     /* event-detection substeps of at most 1/rho inside each of the user's substeps (Bouc-Wen:
-     * RK4 substeps of 1/(4 rho)) */
-    per = b->smooth ? ceil(BW_RHO_STEPS * b->rho * h / b->substeps)
-                      : ceil(b->rho * h / b->substeps);
-    if (!(per >= 1.0)) per = 1.0;  /* (NaN too: the map then is not finite) */
-    if (!(per * b->substeps <= MAX_SUBSTEPS)) return 2;
+     * RK4 substeps of 1/(4 rho)); bearings.py's _substeps */
+    x = (b->smooth ? BW_RHO_STEPS : 1) * b->rho * h / b->substeps;
+    if (!(x > 0.0)) {
+        per = 1.0;  /* (NaN too: the map then is not finite) */
+    } else if (x > MAX_SUBSTEPS || ceil(x) * b->substeps > MAX_SUBSTEPS) {
+        map->need = x > MAX_SUBSTEPS ? x * b->substeps : ceil(x) * b->substeps;
+        return 2;
+    } else {
+        per = ceil(x);
+    }
     map->per = (int)per;
     map->n = b->substeps * map->per;
     map->hs = h / map->n;
@@ -251,11 +256,12 @@ static int first_event(const Bearing *b, int mode, double d[DEGREE + 1][NW], int
     return found;
 }
 
-/* one substep of length tau from z in *mode: 0, or 1 on chatter */
+/* one substep of length tau from z in *mode: 0, or 1 on chatter (*segments, the Taylor
+ * segments of the step so far, past MAX_EVENTS) */
 static int advance(const Bearing *b, const BearingMap *mp, double *z, int *mode, double *x_p,
-                   double a0, double r, double tau, double tol, double *energy) {
+                   double a0, double r, double tau, double tol, double *energy, int *segments) {
     double w[NW], zn[6], wn[NW], d[DEGREE + 1][NW], wt[NW], remaining = tau;
-    int p, it;
+    int p;
     for (p = 0; p < 6; p++) w[p] = z[p];
     w[6] = a0; w[7] = r;
     if (b->free_) {  /* no strength: the element carries nothing, no events, no dissipation */
@@ -277,9 +283,11 @@ static int advance(const Bearing *b, const BearingMap *mp, double *z, int *mode,
         memcpy(z, zn, sizeof zn);
         return 0;
     }
-    for (it = 0; it < MAX_EVENTS; it++) {
+    while (*segments < MAX_EVENTS) {
         double t = remaining;
-        int nd = taylor(b->aug[*mode == 0], w, remaining, d), found;
+        int nd, found;
+        ++*segments;
+        nd = taylor(b->aug[*mode == 0], w, remaining, d);
         found = first_event(b, *mode, d, nd, remaining, tol, &t);
         for (p = 0; p < NW; p++) {
             double coeffs[DEGREE + 1];
@@ -343,15 +351,16 @@ static int exact_step(const Bearing *b, const BearingMap *mp, double h, double *
                       double r) {
     double z[6], v[N_WRITTEN], start = 0.0, x_p = out[XP], energy = out[ENERGY], m = out[MODE];
     double tol = EVENT_TOL * h, f_b = 0.0, *peak = v + FIRST_WRITTEN_PEAK;
-    int mode = m > 0.5 ? 1 : (m < -0.5 ? -1 : 0), j;
+    int mode = m > 0.5 ? 1 : (m < -0.5 ? -1 : 0), j, segments = 0;
     memcpy(z, out, sizeof z);
     for (j = 0; j < 6; j++) peak[j] = out[WRITTEN[FIRST_WRITTEN_PEAK + j] - VR_FIRST_OUTPUT];
     if (b->free_) mode = 0;
     else if (mode == 0 && b->rigid) z[VB] = 0.0;  /* stuck means v_b = 0 */
     for (j = 0; j < mp->n; j++) {
         double tau = j == mp->n - 1 ? h : h * (j + 1) / mp->n, a, w[NW];
-        if (advance(b, mp, z, &mode, &x_p, ag + r * start, r, tau - start, tol, &energy))
-            return 1;
+        if (advance(b, mp, z, &mode, &x_p, ag + r * start, r, tau - start, tol, &energy,
+                    &segments))
+            return BEARING_CHATTER;
         start = tau;
         if ((j + 1) % mp->per) continue;  /* peaks at the user's substeps */
         a = ag + r * tau;
@@ -401,17 +410,20 @@ static void smooth_rk4(const Bearing *b, const double *y, const double *k1, doub
  * or is too long for z's stiffness near its bound (bearings.py's smooth_stepper); k1: the
  * slope at y */
 static void smooth_advance(const Bearing *b, const double *y, const double *k1, double a0,
-                           double r, double hs, int depth, double *out) {
+                           double r, double hs, int depth, long *spent, long budget,
+                           double *out) {
     double y1[8];
+    if (++*spent > budget) return;  /* past the step's budget: the step is discarded */
     smooth_rk4(b, y, k1, a0, r, hs, y1);
     if (depth < BW_DEPTH && (fabs(y1[6] - y[6]) > BW_SPLIT * b->mat.z_max || y1[5] * y[5] < 0.0
                              || y1[6] * y[6] < 0.0
                              || hs * (fabs(y[5]) > fabs(y1[5]) ? fabs(y[5]) : fabs(y1[5]))
                                 > BW_RATE * b->mat.z_max / (b->mat.n * b->mat.a))) {
         double half = 0.5 * hs, mid[8], k_mid[8];
-        smooth_advance(b, y, k1, a0, r, half, depth + 1, mid);
+        smooth_advance(b, y, k1, a0, r, half, depth + 1, spent, budget, mid);
+        if (*spent > budget) return;
         smooth_rhs(b, mid, a0 + r * half, k_mid);
-        smooth_advance(b, mid, k_mid, a0 + r * half, r, half, depth + 1, y1);
+        smooth_advance(b, mid, k_mid, a0 + r * half, r, half, depth + 1, spent, budget, y1);
     }
     memcpy(out, y1, sizeof y1);
 }
@@ -419,6 +431,7 @@ static void smooth_advance(const Bearing *b, const double *y, const double *k1, 
 static int smooth_exact_step(const Bearing *b, const BearingMap *mp, double h, double *out,
                          double ag, double r) {
     double y[8], v[N_WRITTEN], *peak = v + FIRST_WRITTEN_PEAK, start = 0.0, f_b = 0.0;
+    long spent = 0, budget = (long)BW_BUDGET * mp->n;  /* the halvings' budget */
     int j;
     memcpy(y, out, 6 * sizeof *y);
     y[6] = out[XB] - out[XP];
@@ -428,7 +441,8 @@ static int smooth_exact_step(const Bearing *b, const BearingMap *mp, double h, d
         double tau = j == mp->n - 1 ? h : h * (j + 1) / mp->n;
         double k1[8];
         smooth_rhs(b, y, ag + r * start, k1);
-        smooth_advance(b, y, k1, ag + r * start, r, tau - start, 0, y);
+        smooth_advance(b, y, k1, ag + r * start, r, tau - start, 0, &spent, budget, y);
+        if (spent > budget) return BEARING_OVER_BUDGET;
         start = tau;
         if ((j + 1) % mp->per) continue;
         f_b = b->mat.k_lin * y[XB] + b->c_b * y[VB] + b->mat.k_h * y[6];

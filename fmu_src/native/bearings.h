@@ -40,6 +40,7 @@ typedef struct {
 typedef struct {
     int per, n;  /* event-detection substeps per user substep, and in all */
     double hs;
+    double need;  /* the substeps a refused step size needs (bearing_maps' 2) */
     double map[2][N_STATE][BEARING_NW];
 } BearingMap;
 
@@ -47,11 +48,16 @@ typedef struct {
  * accelerations e, s and the base shear, which do not involve the bearing, it takes). */
 void bearing_init(Bearing *b, const double *r, const int *i, const Structure *s);
 
-/* The maps of step size h: 0, 1 if not finite, 2 if it needs more than MAX_SUBSTEPS. */
+/* The maps of step size h: 0, 1 if not finite, 2 if it needs more than MAX_SUBSTEPS (map->need
+ * of them). */
 int bearing_maps(const Bearing *b, double h, BearingMap *map);
 
-/* One communication step on the outputs: 0, or 1 and nothing written (chatter, or an output
- * that is not finite). */
+/* Why a step fails (bearing_step's and model_step's codes beyond 1, an output not finite) */
+#define BEARING_CHATTER 2      /* an EPP law: more than MAX_EVENTS Taylor segments in the step */
+#define BEARING_OVER_BUDGET 3  /* Bouc-Wen: more than BW_BUDGET RK4 steps per substep */
+
+/* One communication step on the outputs: 0, or a code and nothing written (1: an output not
+ * finite; BEARING_CHATTER; BEARING_OVER_BUDGET). */
 int bearing_step(const Bearing *b, const BearingMap *map, double h, double *out, double ag,
                  double r);
 

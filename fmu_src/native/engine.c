@@ -42,7 +42,7 @@ static void record(EngineRun *run, const double *out, long k) {
 int engine_run(EngineRun *run) {
     Model model;
     double out[N_OUTPUTS];
-    char why[300];
+    char why[512];
     long k;
     int j;
     run->status = ENGINE_OK;
@@ -66,10 +66,11 @@ int engine_run(EngineRun *run) {
     record(run, out, 0);
     for (k = 0; k < run->n_steps; k++) {
         double u = run->ag[k], slope = run->slope ? run->slope[k] : 0.0;
-        int bad = !isfinite(u) || !isfinite(slope);  /* the FMU's input check */
-        if (bad || model_step(&model, out, u, slope)) {  /* the FMU discards it, keeps the state */
-            char at[32], step[232];  /* (the longest repr is 24 characters) */
-            (bad ? step_input_not_finite : step_state_not_finite)(step, sizeof step, u, slope);
+        int bad = !isfinite(u) || !isfinite(slope), failed = 0;  /* the FMU's input check */
+        if (bad || (failed = model_step(&model, out, u, slope))) {  /* the FMU discards it */
+            char at[32], step[400];  /* (the longest repr is 24 characters) */
+            if (bad) step_input_not_finite(step, sizeof step, u, slope);
+            else model_failure(&model, failed, u, slope, step, sizeof step);
             repr_double(k * run->h, at, sizeof at);
             write_final(run, out);
             run->status = ENGINE_STEP_FAILED;

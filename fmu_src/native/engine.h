@@ -36,7 +36,7 @@ typedef struct {
     double *history;                   /* (n_steps + 1) x n_out row-major, or NULL */
     double *final;                     /* n_out: the outputs after the last step, or NULL */
     double *peak;                      /* n_out: max |output| over t_0 .. t_n, or NULL */
-    int status; long failed_step; char msg[300];   /* out */
+    int status; long failed_step; char msg[512];   /* out */
 } EngineRun;
 
 /* Run one: 0, or its status (msg set). A failed step k (failed_step; else -1) leaves the

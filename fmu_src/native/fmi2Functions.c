@@ -76,7 +76,7 @@ static int logs(const Instance *inst, int category) {
 }
 
 static void logf_(Instance *inst, fmi2Status status, int category, const char *fmt, ...) {
-    char msg[512];
+    char msg[1024];
     va_list ap;
     if (!logs(inst, category)) return;
     va_start(ap, fmt);
@@ -159,7 +159,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
     }
     if (!guid || strcmp(guid, MODEL_GUID) != 0) {
         /* formatted here, as every message: a logger need not apply printf formatting */
-        char msg[300];
+        char msg[512];
         snprintf(msg, sizeof msg, "fmi2Instantiate: GUID %.120s does not match this FMU's %s",
                  guid ? guid : "(null)", MODEL_GUID);
         cb->logger(cb->componentEnvironment, name, fmi2Error, "logStatusError", msg);
@@ -215,7 +215,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     Instance *inst = (Instance *)c;
-    char msg[300];
+    char msg[512];
     if (!inst) return fmi2Error;
     if (allowed(inst, "fmi2ExitInitializationMode", S_INITIALIZATION) != fmi2OK)
         return fmi2Error;
@@ -417,7 +417,8 @@ static fmi2Status discard(Instance *inst, double t, const char *why) {
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
     Instance *inst = (Instance *)c;
     double u, slope, d;
-    char why[300];  /* written only where a message is logged (discard reads it only then) */
+    int failed;
+    char why[512];  /* written only where a message is logged (discard reads it only then) */
     (void)no_prior;
     if (!inst) return fmi2Error;
     if (allowed(inst, "fmi2DoStep", S_STEP_COMPLETE) != fmi2OK) return fmi2Error;
@@ -432,8 +433,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
         model_select(&inst->model, h, why, sizeof why))
         return discard(inst, t, why);
     /* nothing written if the step fails: the state of before the step is kept */
-    if (model_step(&inst->model, inst->r + VR_FIRST_OUTPUT, u, slope)) {
-        if (logs(inst, CAT_DISCARD)) step_state_not_finite(why, sizeof why, u, slope);
+    failed = model_step(&inst->model, inst->r + VR_FIRST_OUTPUT, u, slope);
+    if (failed) {
+        if (logs(inst, CAT_DISCARD)) model_failure(&inst->model, failed, u, slope, why, sizeof why);
         return discard(inst, t, why);
     }
     inst->time = t + h;
@@ -534,7 +536,7 @@ static const char *state_problem(const Snapshot *s, char *why, size_t size) {
 }
 
 static fmi2Status restore(Instance *inst, const Snapshot *s, const char *function) {
-    char msg[300];
+    char msg[512];
     const char *why = state_problem(s, msg, sizeof msg);
     if (why) return error(inst, "%s: %s", function, why);
     if ((s->state & (S_STEP_COMPLETE | S_TERMINATED)) &&
@@ -597,7 +599,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
                                    fmi2FMUstate *state) {
     Instance *inst = (Instance *)c;
     Snapshot s;
-    char msg[300];
+    char msg[512];
     const char *why;
     if (!inst || !state) return fmi2Error;
     if (!bytes || size != sizeof s)

@@ -14,8 +14,12 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "constants.h"
 #include "linalg.h"
 #include "messages.h"
+
+/* pi as Python's math.pi (M_PI is not C99) */
+#define M_PI_VALUE 3.141592653589793
 
 /* -- parameters (kernel.validate) ----------------------------------------------------------- */
 
@@ -99,13 +103,23 @@ void kernel_state_space(const Matrices *mat, double a[N_STATE * N_STATE], double
     }
 }
 
+void kernel_frequencies(const Matrices *mat, double w[3]) {
+    double sym[3][3], lam[3] = {0, 0, 0};
+    int n = mat->n_dof, a, b;
+    for (a = 0; a < n; a++)
+        for (b = 0; b < n; b++)
+            sym[a][b] = mat->k[a][b] * (1.0 / sqrt(mat->m[a])) * (1.0 / sqrt(mat->m[b]));
+    linalg_eigvals_symmetric(n, sym, lam);
+    /* Python's max(lam, 0.0): lam unless 0.0 > lam (NaN stays NaN) */
+    for (a = 0; a < 3; a++) w[a] = a < n ? sqrt(0.0 > lam[a] ? 0.0 : lam[a]) : 0.0;
+}
+
 void kernel_calculated(const double *r, const int *i, double *out) {
     Matrices mat;
-    double sym[3][3], lam[3] = {0, 0, 0};
     double m_e = r[VR_EQUIPMENT_MASS], m_s = r[VR_STRUCTURE_MASS], m_b = r[VR_BASE_MASS];
     double k_e = r[VR_EQUIPMENT_STIFFNESS], k_s = r[VR_STRUCTURE_STIFFNESS];
     double k_b = r[VR_BEARING_STIFFNESS], w_s;
-    int n, a, b, j;
+    int j;
     /* the Python kernel's formulas raise where these are not usable: then all are NaN */
     for (j = 0; j < N_PHYSICAL; j++)
         if (physical_invalid(PHYSICAL[j], r[PHYSICAL[j]], NULL, 0)) {
@@ -113,12 +127,7 @@ void kernel_calculated(const double *r, const int *i, double *out) {
             return;
         }
     kernel_matrices(&mat, r, k_b, i[VR_FIXED_BASE] != 0);
-    n = mat.n_dof;
-    for (a = 0; a < n; a++)
-        for (b = 0; b < n; b++)
-            sym[a][b] = mat.k[a][b] * (1.0 / sqrt(mat.m[a])) * (1.0 / sqrt(mat.m[b]));
-    linalg_eigvals_symmetric(n, sym, lam);
-    for (a = 0; a < 3; a++) out[a] = a < n ? sqrt(lam[a] > 0.0 ? lam[a] : 0.0) : 0.0;
+    kernel_frequencies(&mat, out);
     w_s = sqrt(k_s / m_s);
     out[3] = sqrt(k_b / (m_e + m_s + m_b));                          /* eq. 22.13 */
     out[4] = sqrt(k_e / m_e);
@@ -126,6 +135,75 @@ void kernel_calculated(const double *r, const int *i, double *out) {
     out[6] = sqrt(k_b / m_b);
     out[7] = k_s > 0.0 ? sqrt((k_b / k_s) / (2.0 * (1.0 + (m_b + m_e) / m_s))) : INFINITY;
     out[8] = w_s > 0.0 ? out[4] / w_s : INFINITY;                      /* eq. 22.26 above */
+}
+
+/* -- the conditioning bound (kernel.validate_conditioning) ----------------------------------- */
+
+/* the degrees of freedom (kernel.DOFS): name, mass, the springs and dashpots of its row of K
+ * and C (-1: none; BEARING_VR: the law's parameters of k_b) */
+#define BEARING_VR (-2)
+static const struct { const char *name; int mass, springs[2], dashpots[2]; } DOFS[3] = {
+    {"equipment", VR_EQUIPMENT_MASS, {VR_EQUIPMENT_STIFFNESS, -1}, {VR_EQUIPMENT_DAMPING, -1}},
+    {"superstructure", VR_STRUCTURE_MASS, {VR_STRUCTURE_STIFFNESS, VR_EQUIPMENT_STIFFNESS},
+     {VR_STRUCTURE_DAMPING, VR_EQUIPMENT_DAMPING}},
+    {"base mat", VR_BASE_MASS, {VR_STRUCTURE_STIFFNESS, BEARING_VR},
+     {VR_STRUCTURE_DAMPING, VR_BEARING_DAMPING}}};
+
+static void add_candidate(int *list, int *n, const double *r, int vr) {
+    int j;
+    if (!(r[vr] > 0.0)) return;
+    for (j = 0; j < *n; j++) if (list[j] == vr) return;
+    list[(*n)++] = vr;
+}
+
+int kernel_validate_conditioning(const double *r, const int *i, double k_b,
+                                 const int *bearing_vrs, int n_bearing, char *msg,
+                                 size_t size) {
+    Matrices mat;
+    double w[3], floor_ = 2.0 * M_PI_VALUE / CONDITION_PERIOD, w_ref, w_n, kappa, ratio[3];
+    double worst = -1.0;
+    int n, j, q, dof = 0, bad, candidates[8], n_candidates = 0, blame;
+    char text[256], value[40];
+    kernel_matrices(&mat, r, k_b, i[VR_FIXED_BASE] != 0);
+    n = mat.n_dof;
+    kernel_frequencies(&mat, w);
+    bad = isnan(w[0]) || isnan(w[1]) || isnan(w[2]);
+    w_ref = w[0] > floor_ && !bad ? w[0] : floor_;
+    w_n = w[0];
+    for (j = 1; j < 3; j++) if (w[j] > w_n) w_n = w[j];
+    w_n = w_n / w_ref;
+    kappa = w_n * w_n;
+    for (j = 0; j < n; j++) {
+        double stiff = mat.k[j][j] / mat.m[j] / (w_ref * w_ref);
+        double damped = mat.c[j][j] / mat.m[j] / w_ref;
+        ratio[j] = damped > stiff ? damped : stiff;
+        if (damped > kappa) kappa = damped;
+    }
+    if (bad || !isfinite(kappa)) kappa = INFINITY;
+    if (kappa <= CONDITION_BOUND) return 0;
+    for (j = 1; j < n; j++) if (ratio[j] > ratio[dof]) dof = j;
+    candidates[n_candidates++] = DOFS[dof].mass;
+    for (j = 0; j < 4; j++) {
+        int vr = j < 2 ? DOFS[dof].springs[j] : DOFS[dof].dashpots[j - 2];
+        if (vr == BEARING_VR)
+            for (q = 0; q < n_bearing; q++) add_candidate(candidates, &n_candidates, r,
+                                                          bearing_vrs[q]);
+        else if (vr >= 0)
+            add_candidate(candidates, &n_candidates, r, vr);
+    }
+    blame = DOFS[dof].mass;
+    for (j = 0; j < n_candidates; j++) {
+        int vr = candidates[j];
+        double ref = VARS[vr].start > 0.0 ? VARS[vr].start : VARS[VR_BEARING_STIFFNESS].start;
+        double off = fabs(log10(r[vr]) - log10(ref));
+        if (off > worst) { blame = vr; worst = off; }
+    }
+    repr_double(r[blame], value, sizeof value);
+    snprintf(text, sizeof text, "such that its fastest mode (the %s's) is at most %.0e times as "
+             "stiff as omega_1 = %.4g rad/s (here %.3g times: its accelerations lose up to "
+             "1e-14 of that to round-off; take it as rigid)", DOFS[dof].name, CONDITION_BOUND,
+             w_ref, kappa);
+    return param_invalid(msg, size, blame, value, text);
 }
 
 /* -- set-up: the output rows (kernel.output_rows) ------------------------------------------- */

@@ -66,6 +66,16 @@ void kernel_state_space(const Matrices *mat, double a[N_STATE * N_STATE], double
  * the formulas fail (invalid parameters, as the pythonfmu FMU reports them). */
 void kernel_calculated(const double *r, const int *i, double *out);
 
+/* The undamped natural frequencies (rad/s, ascending; a fixed base's third is 0) of the
+ * matrices (eq. 22.12, kernel.natural_frequencies). */
+void kernel_frequencies(const Matrices *mat, double w[3]);
+
+/* 0 if the parameter set is within the conditioning bound of double precision with the
+ * bearing stiffness k_b (kernel.validate_conditioning; bearing_vrs: the law's parameters of
+ * k_b); else 1 and msg names the parameter. */
+int kernel_validate_conditioning(const double *r, const int *i, double k_b,
+                                 const int *bearing_vrs, int n_bearing, char *msg, size_t size);
+
 /* Set up the structure of a validated parameter set. */
 void kernel_init(Structure *s, const double *r, const int *i);
 

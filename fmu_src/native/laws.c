@@ -178,6 +178,13 @@ void law_material(Material *mat, const double *r, const int *i) {
     else law->element(r, i, &mat->k_lin, &mat->k_p, &mat->f_p);
 }
 
+double law_initial_stiffness(const double *r, const int *i) {
+    Material m;
+    law_material(&m, r, i);
+    if (m.family == LAW_FAMILY_SMOOTH) return m.k_lin + m.k_h * m.a;  /* BoucWen.element's */
+    return m.k_lin + (isinf(m.k_p) ? 0.0 : m.k_p);
+}
+
 /* -- validation: LAW_CHECKS interpreted (laws.Check.failure) ---------------------------------- */
 
 static double value_of(const double *r, const int *i, int vr) {

@@ -66,6 +66,10 @@ void law_material(Material *mat, const double *r, const int *i);
  * law_table.h's LAW_CHECKS evaluated as laws.Check.failure does (laws.validate's words). */
 int law_validate(const double *r, const int *i, char *msg, size_t size);
 
+/* The stiffness the base carries at small amplitudes (laws.Law.initial_stiffness_of): the
+ * element's k_lin + k_p, a rigid stick adding none; a smooth law's k_lin + k_h A. */
+double law_initial_stiffness(const double *r, const int *i);
+
 /* W = (m_e + m_s + m_b) g, the weight the bearings carry (laws.weight). */
 double law_weight(const double *r);
 

@@ -6,6 +6,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "constants.h"
+
 /* Eigenvalues (ascending) of a small symmetric matrix by cyclic Jacobi rotations. */
 void linalg_eigvals_symmetric(int n, double a[3][3], double out[3]) {
     int sweep, p, q, s;
@@ -87,10 +89,13 @@ void linalg_balance(int n, double *a, double *d) {
     }
 }
 
+/* Beyond EXPM_SQUARINGS squarings they run on F = e^B - I (e^2B - I = 2F + F^2): a stiff
+ * mode scales the slow modes' part of B to ~1e-15, which I + B would round away (linalg.py's
+ * expm). */
 void linalg_expm(int n, const double *a_in, double *out) {
     double a[LINALG_NMAX * LINALG_NMAX], d[LINALG_NMAX], term[LINALG_NMAX * LINALG_NMAX];
-    double norm = 0.0, scale;
-    int p, q, s = 0, k;
+    double sq[LINALG_NMAX * LINALG_NMAX], norm = 0.0, scale;
+    int p, q, s = 0, k, direct;
     memcpy(a, a_in, (size_t)n * n * sizeof(double));
     linalg_balance(n, a, d);
     for (p = 0; p < n; p++) {
@@ -101,20 +106,30 @@ void linalg_expm(int n, const double *a_in, double *out) {
     if (norm > 0.5) s = (int)ceil(log2(norm / 0.5));
     if (s < 0) s = 0;
     scale = ldexp(1.0, -s);
-    for (p = 0; p < n * n; p++) a[p] *= scale;
-    for (p = 0; p < n; p++)
-        for (q = 0; q < n; q++) out[p * n + q] = term[p * n + q] = (p == q);
-    for (k = 1; k <= 20; k++) {  /* Taylor series: below 1e-25 relative at |A| <= 1/2 */
+    direct = s <= EXPM_SQUARINGS;
+    for (p = 0; p < n * n; p++) out[p] = term[p] = a[p] *= scale;
+    if (direct)  /* the series of e^B from I + B, or of F = e^B - I from B */
+        for (p = 0; p < n; p++) out[p * n + p] = 1.0 + out[p * n + p];
+    for (k = 2; k <= 20; k++) {  /* Taylor series: below 1e-25 relative at |A| <= 1/2 */
         double biggest = 0.0;
+        for (p = 0; p < n * n; p++) if (fabs(term[p]) > biggest) biggest = fabs(term[p]);
+        if (biggest < 1e-18) break;
         matmul(n, term, a, term);
         for (p = 0; p < n * n; p++) {
             term[p] /= k;
             out[p] += term[p];
-            if (fabs(term[p]) > biggest) biggest = fabs(term[p]);
         }
-        if (biggest < 1e-18) break;
     }
-    for (k = 0; k < s; k++) matmul(n, out, out, out);
+    for (k = 0; k < s; k++) {
+        if (direct) {
+            matmul(n, out, out, out);
+        } else {
+            matmul(n, out, out, sq);
+            for (p = 0; p < n * n; p++) out[p] = 2.0 * out[p] + sq[p];
+        }
+    }
+    if (!direct)
+        for (p = 0; p < n; p++) out[p * n + p] = 1.0 + out[p * n + p];
     for (p = 0; p < n; p++)
         for (q = 0; q < n; q++) out[p * n + q] *= d[p] / d[q];
 }

@@ -25,6 +25,8 @@ typedef struct {
     int nonlinear;                  /* a nonlinear bearing law (laws.h) */
     Bearing bearing;
     BearingMap bcurrent;
+    double r[N_VR];                 /* the parameter set's Reals, and its law: the messages */
+    int law;
 } Model;
 
 /* 0 if the parameters are usable; else 1 and msg holds "parameter NAME = VALUE is invalid:
@@ -39,9 +41,15 @@ const char *model_select(Model *model, double h, char *why, size_t size);
 
 /* One communication step of the current size on the outputs out[0 .. N_OUTPUTS): the state
  * (x_e, x_s, x_b, v_e, v_s, v_b) first, then the rows (accelerations, forces, drift,
- * deformation), then the running peaks, then the bearing's. 0, or 1 and nothing written if
- * the step failed (an output not finite; a nonlinear bearing's chatter). */
+ * deformation), then the running peaks, then the bearing's. 0, or a code and nothing written
+ * if the step failed (1: an output not finite; a nonlinear bearing's budget, bearings.h):
+ * model_failure says why. */
 int model_step(const Model *model, double *out, double ag, double r);
+
+/* Why a step from the input line (ag, r) failed with model_step's code into why: an output
+ * not finite (1), or a nonlinear bearing's budget (bearings.h's codes), in the pythonfmu
+ * FMU's words. */
+void model_failure(const Model *model, int code, double ag, double r, char *why, size_t size);
 
 /* sizeof(Model), for callers through a foreign-function interface (the tests). */
 size_t model_sizeof(void);

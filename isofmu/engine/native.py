@@ -63,7 +63,7 @@ class _Run(ctypes.Structure):
     _fields_ = [("r", _DP), ("i", _IP), ("h", ctypes.c_double), ("n_steps", ctypes.c_long),
                 ("ag", _DP), ("slope", _DP), ("n_out", ctypes.c_int), ("out", _IP),
                 ("history", _DP), ("final", _DP), ("peak", _DP), ("status", ctypes.c_int),
-                ("failed_step", ctypes.c_long), ("msg", ctypes.c_char * 300)]
+                ("failed_step", ctypes.c_long), ("msg", ctypes.c_char * 512)]
 
 
 # ----------------------------------------------------------------------------------------------

@@ -116,8 +116,11 @@ def law_table_header(laws, variables, guard="ISOFMU_LAW_TABLE_H"):
               "    int upper_vr;",
               "    int n_when; int when_vr[3]; WhenOp when_op[3]; double when_value[3];",
               "} LawCheck;",
+              "/* a law's name, family, its checks in LAW_CHECKS, the parameters of its initial "
+              "stiffness (laws.Law.stiffness_parameters) */",
               "typedef struct {",
               "    const char *name; LawFamily family; int first_check, n_checks;",
+              "    int n_stiffness, stiffness_vr[2], n_strength, strength_vr[2];",
               "} LawInfo;",
               "", "static const LawCheck LAW_CHECKS[] = {"]
     info, n = [], 0
@@ -137,8 +140,17 @@ def law_table_header(laws, variables, guard="ISOFMU_LAW_TABLE_H"):
     if n == 0:
         lines.append("    {0}")
     lines += ["};", "", "static const LawInfo LAWS_INFO[LAW_MAX + 1] = {",
-              '    {"", LAW_FAMILY_LINEAR, 0, 0},  /* no law 0 */']
-    lines += [f"    {{{_c_string(law.name)}, {_FAMILY[law.family]}, {first}, {count}}},"
-              f"  /* {code} */" for code, law, first, count in info]
+              '    {"", LAW_FAMILY_LINEAR, 0, 0, 0, {-1, -1}, 0, {-1, -1}},  /* no law 0 */']
+    for code, law, first, count in info:
+        lists = []
+        for what, names in (("stiffness", law.stiffness_parameters),
+                            ("strength", law.strength_parameters)):
+            if len(names) > 2:
+                raise ValueError(f"law {law.name}: the C table holds 2 {what} parameters, not "
+                                 f"{len(names)}")
+            vrs = [index[n] for n in names] + [-1] * (2 - len(names))
+            lists.append(f"{len(names)}, {{{vrs[0]}, {vrs[1]}}}")
+        lines.append(f"    {{{_c_string(law.name)}, {_FAMILY[law.family]}, {first}, {count}, "
+                     f"{lists[0]}, {lists[1]}}},  /* {code} */")
     lines += ["};", "", f"#endif /* {guard} */", ""]
     return "\n".join(lines)

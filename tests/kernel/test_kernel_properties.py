@@ -17,7 +17,7 @@ Numbers behind the bounds (2-core machine, pythonfmu 0.7.0, CPython 3.11):
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.linalg import expm
 
@@ -35,7 +35,9 @@ FACTOR = 100.0  # masses and stiffnesses within this factor of Table 22.2 (log-u
 @st.composite
 def physical_parameters(draw, damped=True):
     """A valid parameter set around Table 22.2: every mass and stiffness within a factor 100,
-    damping ratios 0-30 % (or none), isolated or fixed base."""
+    damping ratios 0-30 % (or none), isolated or fixed base; within the conditioning bound
+    (issue 20: a corner of the factor 100, a 30 kg equipment on 8e8 N/m over a 0.025 rad/s
+    isolation, is 4.3e8 times as stiff as its slowest mode, and refused)."""
     p = dict(interface.DEFAULTS)
     for k, m, c in STIFF_MASS:
         for name in (k, m):
@@ -44,6 +46,10 @@ def physical_parameters(draw, damped=True):
         zeta = draw(st.floats(0.0, 0.3)) if damped else 0.0
         p[c] = 2.0 * zeta * math.sqrt(p[k] * p[m])
     p["fixed_base"] = draw(st.booleans())
+    try:
+        fmu_model.validate(p)
+    except kernel.ParameterError:
+        assume(False)
     return p
 
 
