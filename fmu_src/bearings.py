@@ -45,7 +45,7 @@ from .constants import (BW_BUDGET, BW_DEPTH, BW_RATE, BW_RHO_STEPS, BW_SPLIT, EV
 from .kernel import N_OUTPUTS, matrices, output_rows, state_space
 from .laws import SMOOTH, law_of
 from .linalg import balanced_norm, expm, horner, matvec, solve3
-from .structure_interface import NEWMARK, OUTPUT_NAMES
+from .structure_interface import AT_REST, NEWMARK, OUTPUT_NAMES
 
 _I_XP = OUTPUT_NAMES.index("bearing.plastic_displacement")
 _I_MODE = OUTPUT_NAMES.index("bearing.slip_state")
@@ -370,6 +370,7 @@ def exact_stepper(p, h):
         return _finish(buf, off, out, z, acc, f_b, peaks, x_p, mode, energy)
 
     step.why = None  # why the last step was discarded, if not for an output not finite
+    step.first = step  # (no acceleration to start from)
     return step
 
 
@@ -396,7 +397,9 @@ def newmark_stepper(p, h):
     c_b = p["bearing.damping"]
     ends = tuple(h * (j + 1) / n for j in range(n - 1)) + (h,)
 
-    def step(buf, off, ag, r):
+    def step(buf, off, ag, r, at_rest=False):
+        """``at_rest``: the step from the start time with newmark_start 2, its first substep
+        from a_n = 0 (OpenSees'), as ``step.first``."""
         x, v = buf[off:off + 3], buf[off + 3:off + 6]
         peaks = tuple(buf[off + i] for i in _PEAKS)
         x_p, energy = buf[off + _I_XP], buf[off + _I_ENERGY]
@@ -405,8 +408,10 @@ def newmark_stepper(p, h):
         for tau in ends:
             a_start, a_end = ag + r * start, ag + r * tau
             f_n = update(x[2], x[2], x_p)[0]
-            acc = [(-m[i] * a_start - sum(c[i][j] * v[j] + k[i][j] * x[j] for j in range(3))
-                    - (f_n if i == 2 else 0.0)) / m[i] for i in range(3)]
+            acc = [0.0, 0.0, 0.0] if at_rest else \
+                [(-m[i] * a_start - sum(c[i][j] * v[j] + k[i][j] * x[j] for j in range(3))
+                  - (f_n if i == 2 else 0.0)) / m[i] for i in range(3)]
+            at_rest = False
             xt = [x[i] + hs * v[i] + (0.5 - be) * hs * hs * acc[i] for i in range(3)]
             vt = [v[i] + (1.0 - g) * hs * acc[i] for i in range(3)]
             x1 = list(x)
@@ -435,6 +440,10 @@ def newmark_stepper(p, h):
             acc, peaks = _track(out, z, f_b, peaks)
         return _finish(buf, off, out, z, acc, f_b, peaks, x_p, mode, energy)
 
+    def first(buf, off, ag, r):
+        return step(buf, off, ag, r, True)
+
+    step.first = first if p["newmark_start"] == AT_REST else step
     return step
 
 
@@ -529,6 +538,7 @@ def smooth_stepper(p, h):
         return _finish(buf, off, out, z, acc, f_b, peaks, z[_XB] - y[6], y[6] / bw.z_max, y[7])
 
     step.why = None
+    step.first = step
     return step
 
 

@@ -29,8 +29,8 @@ import math
 from .constants import CONDITION_BOUND, CONDITION_PERIOD
 from .laws import ParameterError, finite
 from .linalg import eigvals_symmetric, expm, solve  # noqa: F401 (expm: the kernel's)
-from .structure_interface import (DEFAULTS, EXACT, INTEGRATORS, MASSES, NEWMARK, OUTPUT_NAMES,
-                                  PHYSICAL, RUNNING_PEAKS)
+from .structure_interface import (AT_REST, DEFAULTS, EXACT, INTEGRATORS, MASSES, NEWMARK,
+                                  NEWMARK_STARTS, OUTPUT_NAMES, PHYSICAL, RUNNING_PEAKS)
 
 N_OUTPUTS = len(OUTPUT_NAMES)
 N_STATE = 6
@@ -61,6 +61,9 @@ def validate(p):
             raise ParameterError(name, x, "non-negative")
     if p["integrator"] not in INTEGRATORS:
         raise ParameterError("integrator", p["integrator"], "1 (exact) or 2 (Newmark-beta)")
+    if p["newmark_start"] not in NEWMARK_STARTS:
+        raise ParameterError("newmark_start", p["newmark_start"],
+                             "1 (equilibrium) or 2 (at rest, OpenSees')")
     if isinstance(p["substeps"], bool) or not isinstance(p["substeps"], int) or p["substeps"] < 1:
         raise ParameterError("substeps", p["substeps"], "an integer >= 1")
     g, b = p["newmark_gamma"], p["newmark_beta"]
@@ -227,9 +230,10 @@ def exact_map(p, h):
             [row[n + 1] for row in e[:n]])
 
 
-def newmark_map(p, h):
+def newmark_map(p, h, at_rest=False):
     """Affine map z' = Phi z + Ga a_n + Gr r of one textbook Newmark-beta step of length h
-    (the Handbook's method, sec. 22.3.4) for the input a_g(t_n + tau) = a_n + r tau.
+    (the Handbook's method, sec. 22.3.4) for the input a_g(t_n + tau) = a_n + r tau;
+    ``at_rest``: the step OpenSees starts with, from a_n = 0 (newmark_start 2).
 
     Per step: a_n = M^-1 (f_n - C v_n - K x_n) with f = -M r_1 a_g (equilibrium at t_n; for a
     continuous input the same as the previous step's end), then the end-of-step equilibrium with
@@ -247,8 +251,9 @@ def newmark_map(p, h):
     def step(x, v, ag, slope):
         f0 = [-m[i] * ag for i in range(n)]
         f1 = [-m[i] * (ag + slope * h) for i in range(n)]
-        a0 = [(f0[i] - sum(c[i][j] * v[j] + k[i][j] * x[j] for j in range(n))) / m[i]
-              for i in range(n)]
+        a0 = [0.0] * n if at_rest else \
+            [(f0[i] - sum(c[i][j] * v[j] + k[i][j] * x[j] for j in range(n))) / m[i]
+             for i in range(n)]
         xp = [x[i] + h * v[i] + (0.5 - be) * h * h * a0[i] for i in range(n)]
         vp = [v[i] + (1.0 - g) * h * a0[i] for i in range(n)]
         rhs = [f1[i] - sum(c[i][j] * vp[j] + k[i][j] * xp[j] for j in range(n))
@@ -309,6 +314,31 @@ def substep_map(p, h):
     """(Phi, Ga, Gr) of one internal substep for a communication step h."""
     hs = h / p["substeps"]
     return exact_map(p, hs) if p["integrator"] == EXACT else newmark_map(p, hs)
+
+
+def linear_stepper(p, h, rows, direct):
+    """make_stepper of the parameters' substep map for a step h, its attribute ``first`` the
+    stepper of the step from the start time: the same one, but with newmark_start 2 (OpenSees'
+    start) the first substep from a_n = 0 (newmark_map's at_rest), then the others."""
+    n = p["substeps"]
+    step = make_stepper(*substep_map(p, h), rows, direct, n, h)
+    step.first = step
+    if p["integrator"] == NEWMARK and p["newmark_start"] == AT_REST:
+        hs = h / n
+        start = make_stepper(*newmark_map(p, hs, at_rest=True), rows, direct, 1, hs)
+        rest = make_stepper(*substep_map(p, h), rows, direct, n - 1, h - hs) if n > 1 else None
+
+        def first(buf, off, ag, r):
+            """The first substep from rest, then the others; nothing written on failure."""
+            out = buf[off:off + N_OUTPUTS]
+            if not start(out, 0, ag, r) or (rest is not None and
+                                            not rest(out, 0, ag + r * hs, r)):
+                return False
+            buf[off:off + N_OUTPUTS] = out
+            return True
+
+        step.first = first
+    return step
 
 
 # ----------------------------------------------------------------------------------------------

@@ -49,7 +49,8 @@ class Model:
         self._nonlinear = laws.is_nonlinear(p)
         self._rows, self._direct = kernel.output_rows(p)
         self._cache = []  # [(h, stepper)], most recent first
-        self.h, self.h_tol, self.step = math.nan, 0.0, None
+        #: the stepper of the current step size, and of the step from the start time
+        self.h, self.h_tol, self.step, self.first = math.nan, 0.0, None, None
 
     def stepper(self, h):
         """The stepper of step size h (cached), without making it current."""
@@ -65,9 +66,7 @@ class Model:
         if self._nonlinear:  # a hysteretic or sliding bearing (fmu_src/bearings.py)
             st = bearings.stepper(self.params, h)
         else:  # the linear law: the exact LTI map, straight-line arithmetic
-            phi, ga, gr = kernel.substep_map(self.params, h)
-            st = kernel.make_stepper(phi, ga, gr, self._rows, self._direct,
-                                     self.params["substeps"], h)
+            st = kernel.linear_stepper(self.params, h, self._rows, self._direct)
         self._cache.insert(0, (h, st))
         del self._cache[self.CACHE_SIZE:]
         return h, st
@@ -93,5 +92,5 @@ class Model:
             why = f"its discrete map cannot be computed ({type(err).__name__}: {err})"
         if why is not None:
             return f"communication step size {h!r} is unusable: {why}; the step is discarded"
-        self.h, self.h_tol, self.step = hc, self.RTOL_STEP * hc, st
+        self.h, self.h_tol, self.step, self.first = hc, self.RTOL_STEP * hc, st, st.first
         return None

@@ -62,7 +62,9 @@ class IsolatedStructureEquipment(runtime.Slave):
             why = k.select(step_size)
             if why is not None:
                 return why
-        if k.step(v, _OUTPUTS, u, r):
+        # the step from the start time may start otherwise (newmark_start 2: OpenSees')
+        step = k.first if current_time == self.start_time else k.step
+        if step(v, _OUTPUTS, u, r):
             return True
         why = getattr(k.step, "why", None)  # a nonlinear bearing's own reason (its budget)
         if why:

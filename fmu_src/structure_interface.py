@@ -19,6 +19,9 @@ DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": 53.76, "stepSize": 0.02}
 
 EXACT, NEWMARK = 1, 2
 INTEGRATORS = {EXACT: "exact", NEWMARK: "newmark"}
+#: how Newmark-beta starts: from equilibrium (the textbook's a_0), or at rest (OpenSees')
+EQUILIBRIUM, AT_REST = 1, 2
+NEWMARK_STARTS = {EQUILIBRIUM: "equilibrium", AT_REST: "at rest (OpenSees)"}
 
 _MASS = ("kg", "Mass")
 _STIFFNESS = ("N/m", "TranslationalSpringConstant")
@@ -76,6 +79,12 @@ VARIABLES = (
               "damping)", *_RATIO),
     parameter("newmark_beta", 0.25, "beta of the Newmark-beta method (1/4: average "
               "acceleration)", *_RATIO),
+    parameter("newmark_start", EQUILIBRIUM, "the acceleration Newmark-beta (integrator 2) "
+              "starts from: 1, equilibrium at every step (the textbook's a_0 = M^-1 (f_0 - C v_0 "
+              "- K x_0)); 2, OpenSees': a_0 = 0 in the step from the start time (the "
+              "acceleration at rest, whatever a_g(t_0) is), then as 1: OpenSeesPy's numbers "
+              "where the record does not start at 0", type=INTEGER, min=EQUILIBRIUM,
+              max=AT_REST),
     parameter("substeps", 1, "internal steps per communication step (peaks are tracked at "
               "each)", type=INTEGER, min=1, max=10_000),
     # -- the bearing law (fmu_src/laws.py; beyond sec. 22.3, Table 22.1's mu) ------------------

@@ -94,6 +94,7 @@ void bearing_init(Bearing *b, const double *r, const int *i, const Structure *st
     b->rigid = !b->smooth && isinf(b->mat.k_p);
     b->free_ = !b->smooth && b->mat.f_p == 0.0;
     b->newmark = i[VR_INTEGRATOR] == INTEGRATOR_NEWMARK;
+    b->newmark_start = i[VR_NEWMARK_START];
     b->substeps = i[VR_SUBSTEPS];
     b->gamma = r[VR_NEWMARK_GAMMA];
     b->beta = r[VR_NEWMARK_BETA];
@@ -453,8 +454,10 @@ static int smooth_exact_step(const Bearing *b, const BearingMap *mp, double h, d
 
 /* -- Newmark-beta with Newton iterations: every law through set_trial and commit --------------- */
 
+/* at_rest: the step from the start time with newmark_start 2, its first substep from a_n = 0
+ * (OpenSees'; bearings.py's step.first) */
 static int newmark_step(const Bearing *b, const BearingMap *mp, double h, double *out,
-                        double ag, double r) {
+                        double ag, double r, int at_rest) {
     const double (*m) = b->mx.m, (*k)[3] = b->mx.k, (*c)[3] = b->mx.c;
     const Law *law = b->mat.law;
     double g = b->gamma, be = b->beta, hs = mp->hs, c0, c1, keff[3][3];
@@ -477,8 +480,9 @@ static int newmark_step(const Bearing *b, const BearingMap *mp, double h, double
         for (p = 0; p < 3; p++) {
             double sum = 0.0;
             for (q = 0; q < 3; q++) sum += c[p][q] * v[q] + k[p][q] * x[q];
-            acc[p] = (-m[p] * a_start - sum - (p == 2 ? f_n : 0.0)) / m[p];
+            acc[p] = at_rest ? 0.0 : (-m[p] * a_start - sum - (p == 2 ? f_n : 0.0)) / m[p];
         }
+        at_rest = 0;
         for (p = 0; p < 3; p++) {
             xt[p] = x[p] + hs * v[p] + (0.5 - be) * hs * hs * acc[p];
             vt[p] = v[p] + (1.0 - g) * hs * acc[p];
@@ -527,7 +531,14 @@ static int newmark_step(const Bearing *b, const BearingMap *mp, double h, double
 
 int bearing_step(const Bearing *b, const BearingMap *map, double h, double *out, double ag,
                  double r) {
-    if (b->newmark) return newmark_step(b, map, h, out, ag, r);
+    if (b->newmark) return newmark_step(b, map, h, out, ag, r, 0);
     return b->smooth ? smooth_exact_step(b, map, h, out, ag, r)
                      : exact_step(b, map, h, out, ag, r);
+}
+
+int bearing_first_step(const Bearing *b, const BearingMap *map, double h, double *out,
+                       double ag, double r) {
+    if (b->newmark && b->newmark_start == NEWMARK_AT_REST)
+        return newmark_step(b, map, h, out, ag, r, 1);
+    return bearing_step(b, map, h, out, ag, r);
 }

@@ -26,7 +26,7 @@
 /* One law on the structure of one parameter set (independent of the step size). */
 typedef struct {
     Material mat;
-    int smooth, rigid, free_, newmark, substeps;
+    int smooth, rigid, free_, newmark, newmark_start, substeps;
     double c_b, m_b, k_s, c_s, rho, gamma, beta;
     Matrices mx;                            /* eq. 22.11 with k_b = k_lin */
     double aug[2][BEARING_NW][BEARING_NW];  /* w' = aug w; [1] elastic or stuck, [0] slipping */
@@ -60,5 +60,10 @@ int bearing_maps(const Bearing *b, double h, BearingMap *map);
  * finite; BEARING_CHATTER; BEARING_OVER_BUDGET). */
 int bearing_step(const Bearing *b, const BearingMap *map, double h, double *out, double ag,
                  double r);
+
+/* The step from the start time: Newmark with newmark_start 2 from a_n = 0 in its first
+ * substep (OpenSees'), else bearing_step. */
+int bearing_first_step(const Bearing *b, const BearingMap *map, double h, double *out,
+                       double ag, double r);
 
 #endif

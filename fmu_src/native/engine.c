@@ -67,7 +67,8 @@ int engine_run(EngineRun *run) {
     for (k = 0; k < run->n_steps; k++) {
         double u = run->ag[k], slope = run->slope ? run->slope[k] : 0.0;
         int bad = !isfinite(u) || !isfinite(slope), failed = 0;  /* the FMU's input check */
-        if (bad || (failed = model_step(&model, out, u, slope))) {  /* the FMU discards it */
+        /* the FMU's step from the start time is model_first_step (newmark_start 2) */
+        if (bad || (failed = (k ? model_step : model_first_step)(&model, out, u, slope))) {
             char at[32], step[400];  /* (the longest repr is 24 characters) */
             if (bad) step_input_not_finite(step, sizeof step, u, slope);
             else model_failure(&model, failed, u, slope, step, sizeof step);

@@ -3,8 +3,9 @@
  * ctypes), C99 with libc/libm only. A run is exactly the native FMU driven step by step from
  * rest: the outputs at their start values (0) at t_0, model_validate, model_init,
  * model_select(h) once, then per step the FMU's input check and model_step with (ag[k],
- * slope[k] or 0), so every output equals the FMU's bit for bit. Nothing is allocated; the
- * history is written in place.
+ * slope[k] or 0) (model_first_step for the step from t_0, as the FMU's from its start time),
+ * so every output equals the FMU's bit for bit. Nothing is allocated; the history is written
+ * in place.
  */
 #ifndef ISOFMU_ENGINE_H
 #define ISOFMU_ENGINE_H

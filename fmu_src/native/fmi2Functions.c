@@ -433,7 +433,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
         model_select(&inst->model, h, why, sizeof why))
         return discard(inst, t, why);
     /* nothing written if the step fails: the state of before the step is kept */
-    failed = model_step(&inst->model, inst->r + VR_FIRST_OUTPUT, u, slope);
+    /* the step from the start time may start otherwise (newmark_start 2: OpenSees') */
+    failed = (t == inst->start_time ? model_first_step : model_step)(
+        &inst->model, inst->r + VR_FIRST_OUTPUT, u, slope);
     if (failed) {
         if (logs(inst, CAT_DISCARD)) model_failure(&inst->model, failed, u, slope, why, sizeof why);
         return discard(inst, t, why);

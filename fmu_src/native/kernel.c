@@ -53,6 +53,9 @@ int kernel_validate(const double *r, const int *i, char *msg, size_t size) {
     if (i[VR_INTEGRATOR] != INTEGRATOR_EXACT && i[VR_INTEGRATOR] != INTEGRATOR_NEWMARK)
         return param_invalid_int(msg, size, VR_INTEGRATOR, i[VR_INTEGRATOR],
                                  "1 (exact) or 2 (Newmark-beta)");
+    if (i[VR_NEWMARK_START] != NEWMARK_EQUILIBRIUM && i[VR_NEWMARK_START] != NEWMARK_AT_REST)
+        return param_invalid_int(msg, size, VR_NEWMARK_START, i[VR_NEWMARK_START],
+                                 "1 (equilibrium) or 2 (at rest, OpenSees')");
     if (i[VR_SUBSTEPS] < 1)
         return param_invalid_int(msg, size, VR_SUBSTEPS, i[VR_SUBSTEPS], "an integer >= 1");
     if (!isfinite(g)) return param_invalid_real(msg, size, VR_NEWMARK_GAMMA, g, "a finite number");
@@ -214,6 +217,7 @@ void kernel_init(Structure *s, const double *r, const int *i) {
     kernel_matrices(&s->mat, r, r[VR_BEARING_STIFFNESS], fb);
     n = s->mat.n_dof;
     s->integrator = i[VR_INTEGRATOR];
+    s->newmark_start = i[VR_NEWMARK_START];
     s->substeps = i[VR_SUBSTEPS];
     s->gamma = r[VR_NEWMARK_GAMMA];
     s->beta = r[VR_NEWMARK_BETA];
@@ -269,16 +273,18 @@ int kernel_exact_map(const Structure *s, double h, StepMap *map) {
 }
 
 /* One Newmark-beta step of the n DoF from (x, v) under the line (ag, slope), as the kernel's
- * newmark_map: a_0 from equilibrium at the start, the effective-stiffness solve at the end. */
+ * newmark_map: a_0 from equilibrium at the start (at_rest: 0, OpenSees' first step), the
+ * effective-stiffness solve at the end. */
 static void newmark_step(const Structure *st, double s_inv[3][3], double h, const double *x,
-                         const double *v, double ag, double slope, double *x1, double *v1) {
+                         const double *v, double ag, double slope, int at_rest, double *x1,
+                         double *v1) {
     const Matrices *md = &st->mat;
     int n = md->n_dof, p, q;
     double g = st->gamma, be = st->beta, a0[3], xp[3], vp[3], rhs[3];
     for (p = 0; p < n; p++) {
         double sum = 0.0;
         for (q = 0; q < n; q++) sum += md->c[p][q] * v[q] + md->k[p][q] * x[q];
-        a0[p] = (-md->m[p] * ag - sum) / md->m[p];
+        a0[p] = at_rest ? 0.0 : (-md->m[p] * ag - sum) / md->m[p];
     }
     for (p = 0; p < n; p++) {
         xp[p] = x[p] + h * v[p] + (0.5 - be) * h * h * a0[p];
@@ -297,7 +303,7 @@ static void newmark_step(const Structure *st, double s_inv[3][3], double h, cons
     }
 }
 
-int kernel_newmark_map(const Structure *st, double h, StepMap *map) {
+static int newmark_map(const Structure *st, double h, int at_rest, StepMap *map) {
     const Matrices *md = &st->mat;
     int n = md->n_dof, p, q, col;
     double s[3][3], s_inv[3][3], x[3], v[3], x1[3], v1[3];
@@ -311,14 +317,22 @@ int kernel_newmark_map(const Structure *st, double h, StepMap *map) {
     for (col = 0; col < 2 * n; col++) {  /* the columns of Phi: unit states, no input */
         int j = col < n ? col : 3 + col - n;
         for (p = 0; p < n; p++) { x[p] = (col == p); v[p] = (col == n + p); }
-        newmark_step(st, s_inv, h, x, v, 0.0, 0.0, x1, v1);
+        newmark_step(st, s_inv, h, x, v, 0.0, 0.0, at_rest, x1, v1);
         for (p = 0; p < n; p++) { map->phi[p][j] = x1[p]; map->phi[3 + p][j] = v1[p]; }
     }
-    newmark_step(st, s_inv, h, zero, zero, 1.0, 0.0, x1, v1);
+    newmark_step(st, s_inv, h, zero, zero, 1.0, 0.0, at_rest, x1, v1);
     for (p = 0; p < n; p++) { map->ga[p] = x1[p]; map->ga[3 + p] = v1[p]; }
-    newmark_step(st, s_inv, h, zero, zero, 0.0, 1.0, x1, v1);
+    newmark_step(st, s_inv, h, zero, zero, 0.0, 1.0, at_rest, x1, v1);
     for (p = 0; p < n; p++) { map->gr[p] = x1[p]; map->gr[3 + p] = v1[p]; }
     return !map_finite(map);
+}
+
+int kernel_newmark_map(const Structure *st, double h, StepMap *map) {
+    return newmark_map(st, h, 0, map);
+}
+
+int kernel_newmark_map_at_rest(const Structure *st, double h, StepMap *map) {
+    return newmark_map(st, h, 1, map);
 }
 
 /* -- the linear stepper (kernel.make_stepper) ------------------------------------------------ */
@@ -326,17 +340,18 @@ int kernel_newmark_map(const Structure *st, double h, StepMap *map) {
 /* the running peaks' outputs, as offsets into out[] (state entries or rows) */
 static const int PEAK_SOURCES[N_PEAKS] = PEAK_SOURCE_VRS;
 
-int kernel_step(const Structure *s, const StepMap *mp, double h, double *out, double ag,
-                double r) {
+/* kernel_step with n substeps of the step h */
+static int step_n(const Structure *s, const StepMap *mp, double h, int n, double *out, double ag,
+                  double r) {
     /* y: the state, then the rows, as out[] holds them */
     double y[FIRST_PEAK], zn[N_STATE], a = ag, peak[N_PEAKS], sum = 0.0;
     double *z = y, *row = y + N_STATE;
     int j, p, q;
     memcpy(z, out, N_STATE * sizeof *z);
     memcpy(peak, out + FIRST_PEAK, sizeof peak);
-    for (j = 1; j <= s->substeps; j++) {
+    for (j = 1; j <= n; j++) {
         /* the substep's end within the step; the last one is h itself */
-        double tau = j == s->substeps ? h : h * j / s->substeps;
+        double tau = j == n ? h : h * j / n;
         for (p = 0; p < N_STATE; p++) {
             double acc = 0.0;
             for (q = 0; q < N_STATE; q++) acc += mp->phi[p][q] * z[q];
@@ -359,5 +374,21 @@ int kernel_step(const Structure *s, const StepMap *mp, double h, double *out, do
     if (!isfinite(sum)) return 1;
     memcpy(out, y, sizeof y);
     memcpy(out + FIRST_PEAK, peak, sizeof peak);
+    return 0;
+}
+
+int kernel_step(const Structure *s, const StepMap *map, double h, double *out, double ag,
+                double r) {
+    return step_n(s, map, h, s->substeps, out, ag, r);
+}
+
+int kernel_first_step(const Structure *s, const StepMap *start, const StepMap *map, double h,
+                      double *out, double ag, double r) {
+    double tmp[N_OUTPUTS], hs = h / s->substeps;
+    memcpy(tmp, out, sizeof tmp);
+    if (step_n(s, start, hs, 1, tmp, ag, r)) return 1;
+    if (s->substeps > 1 && step_n(s, map, h - hs, s->substeps - 1, tmp, ag + r * hs, r))
+        return 1;
+    memcpy(out, tmp, sizeof tmp);
     return 0;
 }

@@ -27,6 +27,8 @@
 #define N_ROWS (FIRST_PEAK - N_STATE)
 #define INTEGRATOR_EXACT 1
 #define INTEGRATOR_NEWMARK 2
+#define NEWMARK_EQUILIBRIUM 1  /* newmark_start (structure_interface's EQUILIBRIUM, AT_REST) */
+#define NEWMARK_AT_REST 2
 
 /* M (diagonal), K, C of eq. 22.11 in DoF order (e, s, b); 2 DoF for a fixed base (eq. 22.14:
  * the base row and column 0). */
@@ -43,7 +45,7 @@ typedef struct {
 /* The structure of one parameter set and its integrator. */
 typedef struct {
     Matrices mat;
-    int integrator, substeps;
+    int integrator, newmark_start, substeps;
     double gamma, beta;
     /* absolute accelerations e, s, b; base shear; bearing force; storey drift; equipment
      * deformation (kernel.output_rows) */
@@ -82,11 +84,19 @@ void kernel_init(Structure *s, const double *r, const int *i);
 /* The maps of one (sub)step of length h: 0, or 1 if not finite. */
 int kernel_exact_map(const Structure *s, double h, StepMap *map);
 int kernel_newmark_map(const Structure *s, double h, StepMap *map);
+/* ... OpenSees' first step: from a_n = 0 (kernel.newmark_map's at_rest) */
+int kernel_newmark_map_at_rest(const Structure *s, double h, StepMap *map);
 
 /* One communication step h of the linear law with its substep map on out[0 .. N_OUTPUTS):
  * 0, or 1 and nothing written if an output is not finite (their sum, in kernel.make_stepper's
  * order; the peaks follow them). */
 int kernel_step(const Structure *s, const StepMap *map, double h, double *out, double ag,
                 double r);
+
+/* The step from the start time with newmark_start 2 (kernel.linear_stepper's first): the
+ * first substep with the map start (at rest), the others with map; 0, or 1 and nothing
+ * written. */
+int kernel_first_step(const Structure *s, const StepMap *start, const StepMap *map, double h,
+                      double *out, double ag, double r);
 
 #endif

@@ -45,7 +45,7 @@ static void budget_reason(const Model *md, int code, char *why, size_t size);
 const char *model_select(Model *md, double h, char *why, size_t size) {
     int j, code = 0;
     char text[40];
-    StepMap map;
+    StepMap map, start;
     BearingMap bmap;
     double probe[N_OUTPUTS];
     if (!(h > 0.0 && isfinite(h))) {
@@ -58,19 +58,25 @@ const char *model_select(Model *md, double h, char *why, size_t size) {
     if (j < md->n_cache) {  /* a hit moves to the front */
         double hc = md->cache[j].h;
         map = md->cache[j].map;
+        start = md->cache[j].start;
         bmap = md->cache[j].bmap;
         memmove(&md->cache[1], &md->cache[0], (size_t)j * sizeof md->cache[0]);
         md->cache[0].h = hc;
         md->cache[0].map = map;
+        md->cache[0].start = start;
         md->cache[0].bmap = bmap;
     } else {
         double hs = h / md->s.substeps;
         int bad = 0;
         memset(&map, 0, sizeof map);
+        memset(&start, 0, sizeof start);
         memset(&bmap, 0, sizeof bmap);
         if (md->nonlinear) bad = bearing_maps(&md->bearing, h, &bmap);
         else bad = md->s.integrator == INTEGRATOR_EXACT ? kernel_exact_map(&md->s, hs, &map)
                                                         : kernel_newmark_map(&md->s, hs, &map);
+        if (!bad && !md->nonlinear && md->s.integrator == INTEGRATOR_NEWMARK &&
+            md->s.newmark_start == NEWMARK_AT_REST)
+            bad = kernel_newmark_map_at_rest(&md->s, hs, &start);
         if (!bad) {  /* every coefficient of the map reaches the probe (model.py's select) */
             Model trial = *md;
             trial.current = map;
@@ -113,10 +119,12 @@ const char *model_select(Model *md, double h, char *why, size_t size) {
                 * sizeof md->cache[0]);
         md->cache[0].h = h;
         md->cache[0].map = map;
+        md->cache[0].start = start;
         md->cache[0].bmap = bmap;
         if (md->n_cache < CACHE_SIZE) md->n_cache++;
     }
     md->current = md->cache[0].map;
+    md->start = md->cache[0].start;
     md->bcurrent = md->cache[0].bmap;
     md->h = md->cache[0].h;
     md->h_tol = RTOL_STEP * md->h;
@@ -169,5 +177,12 @@ void model_failure(const Model *md, int code, double ag, double r, char *why, si
 
 int model_step(const Model *md, double *out, double ag, double r) {
     if (md->nonlinear) return bearing_step(&md->bearing, &md->bcurrent, md->h, out, ag, r);
+    return kernel_step(&md->s, &md->current, md->h, out, ag, r);
+}
+
+int model_first_step(const Model *md, double *out, double ag, double r) {
+    if (md->nonlinear) return bearing_first_step(&md->bearing, &md->bcurrent, md->h, out, ag, r);
+    if (md->s.integrator == INTEGRATOR_NEWMARK && md->s.newmark_start == NEWMARK_AT_REST)
+        return kernel_first_step(&md->s, &md->start, &md->current, md->h, out, ag, r);
     return kernel_step(&md->s, &md->current, md->h, out, ag, r);
 }

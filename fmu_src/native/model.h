@@ -18,10 +18,11 @@
  * bearing's in bmap). The structure comes first: a Model * is also its Structure *. */
 typedef struct {
     Structure s;
-    struct { double h; StepMap map; BearingMap bmap; } cache[CACHE_SIZE];
+    struct { double h; StepMap map, start; BearingMap bmap; } cache[CACHE_SIZE];
     int n_cache;
     double h, h_tol;                /* the current step size (NaN: none) and its tolerance */
     StepMap current;                /* its map (a copy: the cache reorders) */
+    StepMap start;                  /* OpenSees' first substep's (newmark_start 2) */
     int nonlinear;                  /* a nonlinear bearing law (laws.h) */
     Bearing bearing;
     BearingMap bcurrent;
@@ -45,6 +46,10 @@ const char *model_select(Model *model, double h, char *why, size_t size);
  * if the step failed (1: an output not finite; a nonlinear bearing's budget, bearings.h):
  * model_failure says why. */
 int model_step(const Model *model, double *out, double ag, double r);
+
+/* The step from the start time (model.py's Model.first): model_step, but with newmark_start 2
+ * Newmark's first substep from a_n = 0 (OpenSees'). */
+int model_first_step(const Model *model, double *out, double ag, double r);
 
 /* Why a step from the input line (ag, r) failed with model_step's code into why: an output
  * not finite (1), or a nonlinear bearing's budget (bearings.h's codes), in the pythonfmu

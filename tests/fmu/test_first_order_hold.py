@@ -67,6 +67,53 @@ def test_newmark_equals_opensees(fmu_path, record, fixed_base, request):
 
 
 @pytest.mark.parametrize("fixed_base", [False, True], ids=["isolated", "fixed base"])
+def test_newmark_from_rest_equals_opensees_where_the_record_does_not_start_at_zero(
+        fmu_path, elcentro_scaled, fixed_base):
+    """OpenSees starts Newmark from a_0 = 0, the textbook (and newmark_start 1, the default)
+    from equilibrium, a_0 = -a_g(t_0): on 10 s of El Centro from its 31st sample (a_g(t_0) =
+    -0.203 m/s2) they differ by 2.7e-3 of the peaks. newmark_start 2 is OpenSees' start: its
+    numbers to 1e-9 of each peak, point by point, the FMU and the engine alike (they were
+    5.4e-12 apart when measured). Failed before: there was no such parameter."""
+    from isofmu.engine import native
+    _, a = elcentro_scaled
+    a = a[30:531]
+    assert abs(a[0]) > 0.2
+    t = np.arange(len(a)) * 0.02
+    _, x, acc = opensees_response(TABLE_22_2, a, 0.02, fixed_base)
+    dofs = 2 if fixed_base else 3
+    runs = {start: run_foh(fmu_path, t, a, 0.02, integrator=2, fixed_base=fixed_base,
+                           newmark_start=start) for start in (1, 2)}
+    for j in range(dofs):
+        assert_close(runs[2][ACCELS[j]], acc[:, j])
+        assert_close(runs[2][DISPLACEMENTS[j]], x[:, j])
+        textbook = np.max(np.abs(runs[1][ACCELS[j]] - acc[:, j])) / np.max(np.abs(acc[:, j]))
+        assert textbook > 1e-3  # the start is what differs
+    engine = native.run({"integrator": 2, "fixed_base": fixed_base, "newmark_start": 2},
+                        np.column_stack([a[:-1], np.diff(a) / 0.02]), 0.02, ACCELS).history
+    for j, name in enumerate(ACCELS):
+        assert np.max(np.abs(engine[:, j] - runs[2][name])) <= \
+            1e-12 * np.max(np.abs(runs[2][name]) + 1e-300)
+
+
+@pytest.mark.parametrize("substeps", [1, 3])
+@pytest.mark.parametrize("law", [1, 2, 5])
+def test_newmark_from_rest_only_changes_the_first_step(fmu_path, elcentro_scaled, law,
+                                                       substeps):
+    """newmark_start 2 changes the step from the start time (its first substep from a_n = 0)
+    and nothing else: from a record that starts at 0 the two starts are the same run, bit for
+    bit; a run started at rest from a_g(t_0) != 0 differs (every law, with substeps)."""
+    _, a = elcentro_scaled
+    params = {"integrator": 2, "substeps": substeps, "bearing.model": law}
+    if law != 1:
+        params.update({"bearing.stiffness": 2.546e7, "bearing.yield_force": 2.2e5})
+    t = np.arange(201) * 0.02
+    zero = [run_foh(fmu_path, t, a[:201], 0.02, newmark_start=s, **params) for s in (1, 2)]
+    assert a[0] == 0.0 and all(np.array_equal(zero[0][o], zero[1][o]) for o in ACCELS)
+    late = [run_foh(fmu_path, t, a[30:231], 0.02, newmark_start=s, **params) for s in (1, 2)]
+    assert not np.array_equal(late[0][ACCELS[0]], late[1][ACCELS[0]])
+
+
+@pytest.mark.parametrize("fixed_base", [False, True], ids=["isolated", "fixed base"])
 @pytest.mark.parametrize("divisor", [1, 2, 5])
 def test_exact_integrator_is_exact_for_the_interpolated_record(fmu_path, elcentro_scaled,
                                                                fixed_base, divisor):

@@ -172,7 +172,7 @@ def refused_alike(native, p):
     ("bearing.stiffness", -1e-300), ("equipment.damping", math.inf), ("integrator", 3),
     ("substeps", 0), ("newmark_gamma", math.nan), ("newmark_beta", -math.inf),
     ("structure.stiffness", -123456789.0), ("bearing.damping", -1e16),
-    ("equipment.stiffness", -0.0001),
+    ("equipment.stiffness", -0.0001), ("newmark_start", 3), ("newmark_start", 0),
 ])
 def test_validation_messages_equal_the_python_kernel(native, name, value):
     refused_alike(native, dict(interface.DEFAULTS, **{name: value}))
