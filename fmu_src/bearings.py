@@ -271,6 +271,8 @@ def _first_event(d, rows, offsets, tau_end, tol):
             continue  # crosses only after the event already found
         while hi - lo > tol:
             mid = 0.5 * (lo + hi)
+            if not lo < mid < hi:  # adjacent doubles (a tolerance below their spacing)
+                break
             if horner(coeffs, mid) >= 0.0:
                 lo = mid
             else:

@@ -104,7 +104,10 @@ def expm(a):
     1e-13 of the map). With few squarings both are as exact; e^B keeps the earlier bits."""
     n = len(a)
     a, d = balance(a)
-    norm = max(sum(abs(x) for x in row) for row in a)
+    sums = [sum(abs(x) for x in row) for row in a]
+    if not all(r < math.inf for r in sums):  # an entry or a row's norm overflowed, or a NaN:
+        return [[math.nan] * n for _ in range(n)]  # no exponential (the squarings' count: inf)
+    norm = max(sums)
     s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
     scale = 0.5 ** s
     a = [[x * scale for x in row] for row in a]

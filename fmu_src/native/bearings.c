@@ -249,6 +249,7 @@ static int first_event(const Bearing *b, int mode, double d[DEGREE + 1][NW], int
         if (found && linalg_horner(coeffs, nd, hi) >= 0.0) continue;  /* after the one found */
         while (hi - lo > tol) {
             double mid = 0.5 * (lo + hi);
+            if (!(lo < mid && mid < hi)) break;  /* adjacent doubles (tol below their spacing) */
             if (linalg_horner(coeffs, nd, mid) >= 0.0) lo = mid; else hi = mid;
         }
         *tau = hi;

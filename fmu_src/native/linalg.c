@@ -101,6 +101,10 @@ void linalg_expm(int n, const double *a_in, double *out) {
     for (p = 0; p < n; p++) {
         double row = 0.0;
         for (q = 0; q < n; q++) row += fabs(a[p * n + q]);
+        if (!(row < INFINITY)) {  /* an entry or the row's norm overflowed, or a NaN: no */
+            for (p = 0; p < n * n; p++) out[p] = NAN;  /* exponential (linalg.py's NaNs; */
+            return;  /* the squarings' count ceil(log2(inf)) is no int) */
+        }
         if (row > norm) norm = row;
     }
     if (norm > 0.5) s = (int)ceil(log2(norm / 0.5));

@@ -199,6 +199,34 @@ def test_unusable_step_sizes_are_refused(native):
         assert not refused or "is unusable" in why.value.decode()
 
 
+
+def test_an_exponential_that_overflows_is_nan_in_both_kernels(native):
+    """Found by fuzz_engine (UBSan: ceil(log2(inf)) converted to int in linalg_expm): a matrix
+    with an infinite or NaN entry, or a row whose norm overflows (1e308 + 1e308), has no
+    exponential; both kernels give NaNs (before: C's squaring count was undefined behaviour,
+    the Python kernel raised OverflowError), so h = 1e307 on the exact map (h A overflows) is
+    refused by both in the same words (before: the Python kernel's "cannot be computed
+    (OverflowError: cannot convert float infinity to integer)")."""
+    from isofmu.fmu import linalg
+    native.linalg_expm.argtypes = [ctypes.c_int, ctypes.POINTER(ctypes.c_double),
+                                   ctypes.POINTER(ctypes.c_double)]
+    for a in ([[math.inf, 0.0], [0.0, 1.0]], [[1.0, 0.0], [0.0, math.nan]],
+              [[1e308, 1e308], [0.0, 1.0]], [[1.0, 2.0, 0.0], [0.0, -math.inf, 0.0],
+                                              [0.0, 0.0, 3.0]]):
+        n = len(a)
+        out = (ctypes.c_double * (n * n))()
+        native.linalg_expm(n, (ctypes.c_double * (n * n))(*np.ravel(a)), out)
+        assert all(math.isnan(x) for x in out[:]), a
+        assert all(math.isnan(x) for row in linalg.expm(a) for x in row), a
+    why = ctypes.create_string_buffer(300)
+    for h in (1e307, 1.7e308):
+        p = dict(interface.DEFAULTS)
+        want = fmu_model.Model(p).select(h)
+        assert want == (f"communication step size {h!r} is unusable: its discrete map is not "
+                        "finite; the step is discarded")
+        assert native.model_select(model(native, p), h, why, 300) is not None
+        assert why.value.decode() == want
+
 # -- the nonlinear bearing laws (fmu_src/native/laws.c, bearings.c against laws.py, bearings.py)
 
 def random_bearing(rng, law, integrator, substeps):

@@ -5,6 +5,9 @@ same words from the pythonfmu FMU, the native FMU and the C engine; where the pa
 decide it (a friction pendulum of R = 1e-12 m, m_s = 1e-300 kg) the set is refused at
 initialisation (tests/kernel/test_conditioning.py)."""
 
+import json
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -133,3 +136,44 @@ def test_a_step_size_past_the_substep_budget_is_refused_with_the_count(pythonfmu
     assert got.startswith("communication step size 1000.0 is unusable: it needs ") and \
         f"event-detection substeps of at most 1/rho (rho = " in got and \
         f"the stiffest mode's), more than {MAX_SUBSTEPS}; the step is discarded" in got, got
+
+
+def test_a_subnormal_step_with_a_rigid_stick_ends():
+    """Found by tests/fuzz/fuzz_engine.c (tests/fuzz/regressions/fuzz_engine/
+    sliding_subnormal_step_hang): a sliding bearing at h = 2.6e-322 s, where the event
+    location's tolerance (1e-12 h) underflows to 0: the bisection then split two adjacent
+    doubles for ever (the C engine hung, so did the Python kernel). It stops at their spacing
+    now: both run the 20 steps, and give the closed form of t << every period, stuck bearing
+    (base at rest on the ground, its absolute acceleration a_g; the superstructure's relative
+    velocity -a_g t). The values are subnormal (a few significant bits), where C's long
+    double sums and Python's fsum round apart: the two agree to those bits, not bit for bit.
+    Run in a subprocess: before the fix it never returned."""
+    code = (
+        "import json\n"
+        "import numpy as np\n"
+        "from isofmu.engine import native\n"
+        "from isofmu.fmu import model\n"
+        "names = list(model.kernel.OUTPUT_NAMES)\n"
+        "p, h, a = {'bearing.model': 3}, 2.6e-322, np.full(20, 1.5)\n"
+        "c = native.run(p, a, h, names).final\n"
+        "m = model.Model(p)\n"
+        "assert m.select(h) is None\n"
+        "py = [0.0] * len(names)\n"
+        "for u in a: assert m.step(py, 0, float(u), 0.0)\n"
+        "print(json.dumps([list(map(float, c)), py]))\n")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    c, py = np.array(json.loads(run.stdout.splitlines()[-1]))  # (after any build output)
+    out = {n: k for k, n in enumerate(OUTPUT_NAMES)}
+    t = 20 * 2.6e-322
+    for got in (c, py):
+        assert np.all(np.isfinite(got))
+        for name in ("base.displacement", "base.velocity", "bearing.slip_state",
+                     "bearing.dissipated_energy"):
+            assert got[out[name]] == 0.0, name
+        assert got[out["base.acceleration"]] == 1.5
+        assert abs(got[out["structure.velocity"]] + 1.5 * t) <= 0.03 * 1.5 * t
+    normal = np.abs(py) >= 2.3e-308  # (the bearing's force, the base's acceleration)
+    assert np.array_equal(c[normal], py[normal])
+    assert np.all(np.abs(c - py) <= 0.03 * np.abs(py) + 2e-321)  # 400 subnormal spacings
