@@ -40,7 +40,7 @@ Centro); Newmark-beta the backward-Euler z of OpenSees' BoucWen with its consist
 
 import math
 
-from .constants import (BW_BUDGET, BW_DEPTH, BW_RATE, BW_RHO_STEPS, BW_SPLIT, EVENT_TOL,
+from .constants import (BW_BUDGET, BW_DEPTH, BW_MAX_STEPS, BW_RATE, BW_RHO_STEPS, BW_SPLIT, EVENT_TOL,
                         MAX_EVENTS, MAX_SUBSTEPS, NEWTON_ITERATIONS, NEWTON_TOL, TAYLOR_DEGREE)
 from .kernel import N_OUTPUTS, matrices, output_rows, state_space
 from .laws import SMOOTH, law_of
@@ -65,6 +65,12 @@ _XB, _VB = 2, 5  # base displacement and velocity in the state
 class StepBudget(ValueError):
     """A step size whose substeps exceed the budget of one step (constants.MAX_SUBSTEPS): the
     message says how many it needs and why."""
+
+
+def bw_budget(n):
+    """RK4 steps one communication step of n nominal substeps may take (the halvings):
+    constants.BW_BUDGET a substep, BW_MAX_STEPS in all."""
+    return min(BW_BUDGET * n, BW_MAX_STEPS)
 
 
 def _substeps(per_rho, rho, h, substeps, kind):
@@ -477,7 +483,7 @@ def smooth_stepper(p, h):
 
     (k0, k1, k2), (c0, c1, c2), (m0, m1, m2) = k, c, m
     phi = bw.phi
-    budget = BW_BUDGET * n  # RK4 steps of one communication step at most (the halvings)
+    budget = bw_budget(n)
     spent = [0]
     over = (f"the Bouc-Wen bearing needed more than {budget} RK4 substeps in one step (its bound "
             f"z_max = {bw.z_max!r} m is small for the motion; bearing.yield_force = "

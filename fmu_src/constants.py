@@ -27,11 +27,14 @@ EVENT_TOL = 1e-12
 #: an element too weak or too stiff to follow), MAX_SUBSTEPS event-detection or RK4 substeps
 #: (a step size this long for the stiffest mode is refused when it is selected), and
 #: BW_BUDGET RK4 steps per nominal substep on average (the halvings; El Centro at 4 times its
-#: PGA with h = 0.2 s and n = 20 takes 260). At the budget a step costs about 10 ms in the
-#: native FMU and the engine, 1 s in the pythonfmu FMU
+#: PGA with h = 0.2 s and n = 20 takes 260), and BW_MAX_STEPS RK4 steps in all (a stiff light
+#: structure takes up to MAX_SUBSTEPS nominal substeps: 1024 each would be 2e7 RK4 steps, seconds
+#: of one native step, which the C fuzzer found; 2**17 still leaves 6.5 a substep there). At the
+#: budget a step costs about 0.2 s in the native FMU and the engine, 15 s in the pythonfmu FMU
 MAX_EVENTS = 1000
 MAX_SUBSTEPS = 20_000
 BW_BUDGET = 1024
+BW_MAX_STEPS = 2**17
 
 #: Newmark-beta with Newton iterations on a nonlinear bearing: at most NEWTON_ITERATIONS, until
 #: the largest displacement correction is below NEWTON_TOL (1 + the largest displacement)

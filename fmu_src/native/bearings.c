@@ -430,10 +430,15 @@ static void smooth_advance(const Bearing *b, const double *y, const double *k1, 
     memcpy(out, y1, sizeof y1);
 }
 
+long bearing_bw_budget(long n) {
+    long budget = (long)BW_BUDGET * n;
+    return budget < (long)BW_MAX_STEPS ? budget : (long)BW_MAX_STEPS;
+}
+
 static int smooth_exact_step(const Bearing *b, const BearingMap *mp, double h, double *out,
                          double ag, double r) {
     double y[8], v[N_WRITTEN], *peak = v + FIRST_WRITTEN_PEAK, start = 0.0, f_b = 0.0;
-    long spent = 0, budget = (long)BW_BUDGET * mp->n;  /* the halvings' budget */
+    long spent = 0, budget = bearing_bw_budget(mp->n);  /* the halvings' budget */
     int j;
     memcpy(y, out, 6 * sizeof *y);
     y[6] = out[XB] - out[XP];

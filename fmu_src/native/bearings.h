@@ -54,7 +54,10 @@ int bearing_maps(const Bearing *b, double h, BearingMap *map);
 
 /* Why a step fails (bearing_step's and model_step's codes beyond 1, an output not finite) */
 #define BEARING_CHATTER 2      /* an EPP law: more than MAX_EVENTS Taylor segments in the step */
-#define BEARING_OVER_BUDGET 3  /* Bouc-Wen: more than BW_BUDGET RK4 steps per substep */
+#define BEARING_OVER_BUDGET 3  /* Bouc-Wen: more than bearing_bw_budget(n) RK4 steps */
+/* RK4 steps a step of n nominal substeps may take: BW_BUDGET each, BW_MAX_STEPS in all
+   (bearings.py bw_budget) */
+long bearing_bw_budget(long n);
 
 /* One communication step on the outputs: 0, or a code and nothing written (1: an output not
  * finite; BEARING_CHATTER; BEARING_OVER_BUDGET). */

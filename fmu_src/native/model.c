@@ -161,7 +161,7 @@ static void budget_reason(const Model *md, int code, char *why, size_t size) {
         repr_double(md->r[VR_BEARING_YIELD_FORCE], b, sizeof b);
         snprintf(why, size, "the Bouc-Wen bearing needed more than %ld RK4 substeps in one step "
                  "(its bound z_max = %s m is small for the motion; bearing.yield_force = %s)",
-                 (long)BW_BUDGET * md->bcurrent.n, a, b);
+                 bearing_bw_budget(md->bcurrent.n), a, b);
     }
 }
 

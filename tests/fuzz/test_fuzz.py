@@ -207,6 +207,8 @@ def test_what_the_fuzzers_found_stays_fixed(fuzzers, tmp_path, target, path):
     h = 2.6e-322 s, where the bisection of the event location looped on adjacent doubles
     (a hang; also tests/nonlinear/test_bearing_budget.py); exact_map_overflowed_expm:
     h = 1e307 on the exact map, where linalg_expm converted ceil(log2(inf)) to int (UBSan;
-    also tests/kernel/test_native_kernel.py)."""
+    also tests/kernel/test_native_kernel.py); bouc_wen_many_substeps_budget: a 2 kg structure
+    on a Bouc-Wen bearing of F_y = 1.2e-226 N, 13 641 substeps a step, 14 million RK4 steps
+    (7.2 s) before the discard (now BW_MAX_STEPS; also test_bearing_budget.py)."""
     log = fuzz(fuzzers[target], [path], tmp_path, 120)
     assert log.count("Executed ") == 1, log[-2000:]

@@ -17,7 +17,7 @@ from helpers import run_kernel
 from isofmu.engine import native
 from isofmu.engine.runner import FmuError, FmuRunner
 from isofmu.fmu import model as fmu_model
-from isofmu.fmu.constants import BW_BUDGET, MAX_EVENTS, MAX_SUBSTEPS
+from isofmu.fmu.constants import BW_BUDGET, BW_MAX_STEPS, MAX_EVENTS, MAX_SUBSTEPS
 from isofmu.fmu.structure_interface import OUTPUT_NAMES
 from reference import TABLE_22_2, foh_response, mck
 
@@ -177,3 +177,19 @@ def test_a_subnormal_step_with_a_rigid_stick_ends():
     normal = np.abs(py) >= 2.3e-308  # (the bearing's force, the base's acceleration)
     assert np.array_equal(c[normal], py[normal])
     assert np.all(np.abs(c - py) <= 0.03 * np.abs(py) + 2e-321)  # 400 subnormal spacings
+
+
+def test_the_total_rk4_budget_bounds_a_step_of_many_substeps(pythonfmu_path, native_fmu_path):
+    """Found by the C engine's fuzzer: a 2 kg structure on a Bouc-Wen bearing of F_y = 1.2e-226 N
+    (z_max = 4.6e-234 m) needs 13 641 nominal substeps a step; 1024 RK4 steps each let one
+    engine step run 14 million RK4 steps (7.2 s) before the discard. Now a step takes at most
+    BW_MAX_STEPS RK4 steps in all: the same discard, naming F_y, in all three, at once."""
+    p = {"bearing.model": 5, "bearing.stiffness": 2.546e7, "bearing.post_yield_ratio": 0.1,
+         "bearing.yield_force": 1.18e-226, "structure.mass": 2.0, "bearing.bouc_wen_a": 6.9e-188}
+    start = time.perf_counter()
+    err = engine_discard(p, np.zeros(3))
+    assert time.perf_counter() - start < 1.0
+    assert f"needed more than {BW_MAX_STEPS} RK4 substeps in one step" in str(err)
+    assert "bearing.yield_force = 1.18e-226" in str(err)
+    words = everyone_discards(pythonfmu_path, native_fmu_path, p, np.zeros(3))
+    assert f"needed more than {BW_MAX_STEPS} RK4" in words
