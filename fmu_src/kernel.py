@@ -26,10 +26,11 @@ The fixed-base variant (eq. 22.14) keeps the six-entry state with x_b = v_b = 0 
 
 import math
 
+from .constants import CONDITION_BOUND, CONDITION_PERIOD
 from .laws import ParameterError, finite
 from .linalg import eigvals_symmetric, expm, solve  # noqa: F401 (expm: the kernel's)
-from .structure_interface import (EXACT, INTEGRATORS, MASSES, NEWMARK, OUTPUT_NAMES, PHYSICAL,
-                                  RUNNING_PEAKS)
+from .structure_interface import (AT_REST, DEFAULTS, EXACT, INTEGRATORS, MASSES, NEWMARK,
+                                  NEWMARK_STARTS, OUTPUT_NAMES, PHYSICAL, RUNNING_PEAKS)
 
 N_OUTPUTS = len(OUTPUT_NAMES)
 N_STATE = 6
@@ -60,6 +61,9 @@ def validate(p):
             raise ParameterError(name, x, "non-negative")
     if p["integrator"] not in INTEGRATORS:
         raise ParameterError("integrator", p["integrator"], "1 (exact) or 2 (Newmark-beta)")
+    if p["newmark_start"] not in NEWMARK_STARTS:
+        raise ParameterError("newmark_start", p["newmark_start"],
+                             "1 (equilibrium) or 2 (at rest, OpenSees')")
     if isinstance(p["substeps"], bool) or not isinstance(p["substeps"], int) or p["substeps"] < 1:
         raise ParameterError("substeps", p["substeps"], "an integer >= 1")
     g, b = p["newmark_gamma"], p["newmark_beta"]
@@ -74,6 +78,71 @@ def validate(p):
         if 2.0 * b < g:
             raise ParameterError("newmark_beta", b, f">= gamma/2 = {g / 2!r} (unconditional "
                                  "stability: 2 beta >= gamma >= 1/2)")
+
+
+#: the degrees of freedom of eq. 22.11, each with its mass and the springs and dashpots of its
+#: row of K and C (None: the bearing's, the law's stiffness parameters)
+DOFS = (("equipment", "equipment.mass", ("equipment.stiffness",), ("equipment.damping",)),
+        ("superstructure", "structure.mass", ("structure.stiffness", "equipment.stiffness"),
+         ("structure.damping", "equipment.damping")),
+        ("base mat", "base.mass", ("structure.stiffness", None),
+         ("structure.damping", "bearing.damping")))
+
+
+def validate_conditioning(p, k_b, bearing):
+    """Raise ParameterError where the parameter set is beyond the conditioning bound of double
+    precision (constants.CONDITION_BOUND): its fastest mode more than that many times as stiff
+    as omega_1 (eq. 22.12), kappa = max((omega_n / omega_1)^2, max_i c_ii / (m_i omega_1)), with
+    the bearing's stiffness k_b (the law's initial one) and omega_1 at least 2 pi /
+    CONDITION_PERIOD. A light or stiff part is quasi-static there: its accelerations are
+    differences of spring forces that nearly cancel (and its exact map's slow part a 1e-15 of
+    the scaled generator's). The message names the parameter of the fastest degree of freedom
+    (the largest K_ii / (m_i omega_1^2) or c_ii / (m_i omega_1)) furthest from Table 22.2
+    (|log10| of its ratio to the default; ``bearing``: the law's parameters of k_b). Every
+    max is written out as the C twin's (NaN compares false in both)."""
+    q = dict(p, **{"bearing.stiffness": k_b})
+    m, k, c = matrices(q)
+    n = len(m)
+    w = natural_frequencies(q)  # (products only: inf, not OverflowError, past the range)
+    bad = any(x != x for x in w)  # NaN: the eigenvalues overflowed (their order is then moot)
+    floor = 2.0 * math.pi / CONDITION_PERIOD
+    w_ref = w[0] if w[0] > floor and not bad else floor
+    w_n = w[0]
+    for x in w[1:]:
+        if x > w_n:
+            w_n = x
+    w_n = w_n / w_ref
+    kappa = w_n * w_n
+    ratio = []
+    for i in range(n):
+        stiff, damped = k[i][i] / m[i] / (w_ref * w_ref), c[i][i] / m[i] / w_ref
+        ratio.append(damped if damped > stiff else stiff)
+        if damped > kappa:
+            kappa = damped
+    if bad or not kappa - kappa == 0.0:
+        kappa = math.inf
+    if kappa <= CONDITION_BOUND:
+        return
+    dof = 0
+    for i in range(1, n):
+        if ratio[i] > ratio[dof]:
+            dof = i
+    where, mass, springs, dashpots = DOFS[dof]
+    candidates = [mass]
+    for name in springs + dashpots:
+        for x in (bearing if name is None else (name,)):
+            if p[x] > 0.0 and x not in candidates:
+                candidates.append(x)
+    blame, worst = mass, -1.0
+    for name in candidates:
+        ref = DEFAULTS[name] if DEFAULTS[name] > 0.0 else DEFAULTS["bearing.stiffness"]
+        off = abs(math.log10(p[name]) - math.log10(ref))
+        if off > worst:
+            blame, worst = name, off
+    raise ParameterError(blame, p[blame], (
+        f"such that its fastest mode (the {where}'s) is at most {CONDITION_BOUND:.0e} times as "
+        f"stiff as omega_1 = {w_ref:.4g} rad/s (here {kappa:.3g} times: its accelerations lose "
+        "up to 1e-14 of that to round-off; take it as rigid)"))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -161,9 +230,10 @@ def exact_map(p, h):
             [row[n + 1] for row in e[:n]])
 
 
-def newmark_map(p, h):
+def newmark_map(p, h, at_rest=False):
     """Affine map z' = Phi z + Ga a_n + Gr r of one textbook Newmark-beta step of length h
-    (the Handbook's method, sec. 22.3.4) for the input a_g(t_n + tau) = a_n + r tau.
+    (the Handbook's method, sec. 22.3.4) for the input a_g(t_n + tau) = a_n + r tau;
+    ``at_rest``: the step OpenSees starts with, from a_n = 0 (newmark_start 2).
 
     Per step: a_n = M^-1 (f_n - C v_n - K x_n) with f = -M r_1 a_g (equilibrium at t_n; for a
     continuous input the same as the previous step's end), then the end-of-step equilibrium with
@@ -181,8 +251,9 @@ def newmark_map(p, h):
     def step(x, v, ag, slope):
         f0 = [-m[i] * ag for i in range(n)]
         f1 = [-m[i] * (ag + slope * h) for i in range(n)]
-        a0 = [(f0[i] - sum(c[i][j] * v[j] + k[i][j] * x[j] for j in range(n))) / m[i]
-              for i in range(n)]
+        a0 = [0.0] * n if at_rest else \
+            [(f0[i] - sum(c[i][j] * v[j] + k[i][j] * x[j] for j in range(n))) / m[i]
+             for i in range(n)]
         xp = [x[i] + h * v[i] + (0.5 - be) * h * h * a0[i] for i in range(n)]
         vp = [v[i] + (1.0 - g) * h * a0[i] for i in range(n)]
         rhs = [f1[i] - sum(c[i][j] * vp[j] + k[i][j] * xp[j] for j in range(n))
@@ -243,6 +314,31 @@ def substep_map(p, h):
     """(Phi, Ga, Gr) of one internal substep for a communication step h."""
     hs = h / p["substeps"]
     return exact_map(p, hs) if p["integrator"] == EXACT else newmark_map(p, hs)
+
+
+def linear_stepper(p, h, rows, direct):
+    """make_stepper of the parameters' substep map for a step h, its attribute ``first`` the
+    stepper of the step from the start time: the same one, but with newmark_start 2 (OpenSees'
+    start) the first substep from a_n = 0 (newmark_map's at_rest), then the others."""
+    n = p["substeps"]
+    step = make_stepper(*substep_map(p, h), rows, direct, n, h)
+    step.first = step
+    if p["integrator"] == NEWMARK and p["newmark_start"] == AT_REST:
+        hs = h / n
+        start = make_stepper(*newmark_map(p, hs, at_rest=True), rows, direct, 1, hs)
+        rest = make_stepper(*substep_map(p, h), rows, direct, n - 1, h - hs) if n > 1 else None
+
+        def first(buf, off, ag, r):
+            """The first substep from rest, then the others; nothing written on failure."""
+            out = buf[off:off + N_OUTPUTS]
+            if not start(out, 0, ag, r) or (rest is not None and
+                                            not rest(out, 0, ag + r * hs, r)):
+                return False
+            buf[off:off + N_OUTPUTS] = out
+            return True
+
+        step.first = first
+    return step
 
 
 # ----------------------------------------------------------------------------------------------

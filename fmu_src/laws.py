@@ -52,9 +52,10 @@ class Check(NamedTuple):
     """One requirement on a parameter, as data (the C twin's check table is written from it).
 
     Holds when low <= x (low < x if ``open_low``) and x <= high; ``bound`` names a parameter
-    whose negative is the lower bound instead (``{bound}`` in ``text`` shows its value); the
-    check applies only where every condition of ``when`` ((name, "==" or ">", value), ...)
-    holds; ``finite``: "a finite number" is required first."""
+    whose negative is the lower bound instead (``{bound}`` in ``text`` shows its value),
+    ``upper`` one whose value is the upper bound (``{upper}``); the check applies only where
+    every condition of ``when`` ((name, "==" or ">", value), ...) holds; ``finite``: "a finite
+    number" is required first."""
     name: str
     text: str
     low: float = None
@@ -63,9 +64,13 @@ class Check(NamedTuple):
     finite: bool = True
     bound: str = None
     when: tuple = ()
+    upper: str = None
 
     def lower(self, p):
         return -p[self.bound] if self.bound else self.low
+
+    def higher(self, p):
+        return p[self.upper] if self.upper else self.high
 
     def applies(self, p):
         return all(p[n] == v if op == "==" else p[n] > v for n, op, v in self.when)
@@ -77,12 +82,12 @@ class Check(NamedTuple):
         x = p[self.name]
         if self.finite and not finite(x):
             return x, "a finite number"
-        low = self.lower(p)
+        low, high = self.lower(p), self.higher(p)
         ok = ((low is None or (x > low if self.open_low else x >= low)) and
-              (self.high is None or x <= self.high))
+              (high is None or x <= high))
         if ok:
             return None
-        return x, self.text.replace("{bound}", repr(low))
+        return x, self.text.replace("{bound}", repr(low)).replace("{upper}", repr(high))
 
 
 def positive(name, text="positive", **kw):
@@ -157,9 +162,13 @@ class BoucWenMaterial:
     def phi(self, z, dx):
         """Phi of Wen's z' = v_b Phi for the direction of dx (OpenSeesPy's signum: -1 at 0):
         A - |z / D_y|^n (gamma + beta sgn(dx z)). Written once: the RK4 of
-        bearings.smooth_stepper, the Newmark update and the cycle all call it."""
+        bearings.smooth_stepper, the Newmark update and the cycle all call it. A power past
+        the largest double is inf, as C's pow (Python's would raise OverflowError)."""
         psi = self.gamma + self.beta * (1.0 if dx * z > 0.0 else -1.0)
-        return self.a - (abs(z) / self.d_y) ** self.n * psi
+        try:
+            return self.a - (abs(z) / self.d_y) ** self.n * psi
+        except OverflowError:
+            return self.a - math.inf * psi
 
     def dphi(self, z, dx):
         """dPhi/dz (the Newmark update's Newton slope); 0 at z = 0."""
@@ -167,7 +176,11 @@ class BoucWenMaterial:
             return 0.0
         psi = self.gamma + self.beta * (1.0 if dx * z > 0.0 else -1.0)
         u = abs(z) / self.d_y
-        return -self.n * u ** (self.n - 1.0) * psi / self.d_y * (1.0 if z > 0.0 else -1.0)
+        try:
+            power = u ** (self.n - 1.0)
+        except OverflowError:
+            power = math.inf
+        return -self.n * power * psi / self.d_y * (1.0 if z > 0.0 else -1.0)
 
     def trial(self, x_b, x_b0, x_p):
         """Newmark: z at x_b by backward Euler from the committed z0 = x_b0 - x_p (as OpenSees'
@@ -270,6 +283,17 @@ class Law:
     checks = ()       # in the order they are checked (the first failing one is reported)
     #: the Newmark-beta refusal of a rigid stick: no tangent (the sliding laws)
     rigid_stick = False
+    #: the parameters of its initial stiffness (``initial_stiffness_of``), which a refusal
+    #: beyond the conditioning bound may name (kernel.validate_conditioning)
+    stiffness_parameters = ("bearing.stiffness",)
+    #: the parameters of its element's strength F_p (a chatter message names them)
+    strength_parameters = ()
+
+    def initial_stiffness_of(self, p):
+        """The stiffness the base carries at small amplitudes: the element's k_lin + k_p (a
+        rigid stick, k_p infinite, holds the base: it adds no mode of its own)."""
+        k_lin, k_p, _ = self.element(p)
+        return k_lin + (k_p if k_p < math.inf else 0.0)
 
     def element(self, p):
         """(k_lin, k_p, F_p): the linear spring and the EPP element (k_p = inf: rigid). A
@@ -370,6 +394,7 @@ class Bilinear(Law):
                "force, post-yield ratio, kinematic hardening) + c_b v_b")
     parameters = ("bearing.yield_force", "bearing.post_yield_ratio")
     checks = _YIELD + (_k1_positive("bilinear"),)
+    strength_parameters = ("bearing.yield_force", "bearing.post_yield_ratio")
 
     def element(self, p):
         """k_lin = alpha k_1, k_p = (1 - alpha) k_1, F_p = (1 - alpha) F_y: the elastic range
@@ -406,6 +431,8 @@ class Sliding(Law):
     parameters = ("bearing.friction_coefficient", "bearing.stick_stiffness")
     checks = (Check("bearing.friction_coefficient", ">= 0", low=0.0), _STICK)
     rigid_stick = True
+    stiffness_parameters = ("bearing.stick_stiffness",)
+    strength_parameters = ("bearing.friction_coefficient",)
 
     def restoring(self, p):
         return 0.0
@@ -440,6 +467,7 @@ class Pendulum(Sliding):
     parameters = Sliding.parameters + ("bearing.radius",)
     checks = (Check("bearing.friction_coefficient", ">= 0", low=0.0),
               positive("bearing.radius"), _STICK)
+    stiffness_parameters = ("bearing.radius", "bearing.stick_stiffness")
 
     def restoring(self, p):
         return weight(p) / p["bearing.radius"]
@@ -469,7 +497,15 @@ class BoucWen(Law):
         _k1_positive("Bouc-Wen"),
         Check("bearing.bouc_wen_gamma", "> -beta = {bound} (beta + gamma > 0 bounds the "
               "hysteretic displacement z)", open_low=True, finite=False,
-              bound="bearing.bouc_wen_beta"))
+              bound="bearing.bouc_wen_beta"),
+        # the dissipation rate k_h z (v_b - z'/A) = k_h z v_b |z/D_y|^n psi / A, psi = gamma +
+        # beta sgn(v_b z), is >= 0 in loading (v_b z > 0) iff beta + gamma >= 0 and in
+        # unloading iff gamma - beta <= 0; with beta < 0 (so gamma - beta > beta + gamma) the
+        # unloading Phi = A - |z/D_y|^n (gamma - beta) is negative below z_max: |z| grows
+        # without bound. gamma <= beta with beta + gamma > 0 gives beta > 0: both hold
+        Check("bearing.bouc_wen_gamma", "<= beta = {upper} (beta >= |gamma|: else |z| grows "
+              "while unloading (beta < 0) or unloading dissipates negative energy (gamma > "
+              "beta); Erlicher & Point 2004)", finite=False, upper="bearing.bouc_wen_beta"))
 
     def material(self, p):
         return BoucWenMaterial(p)
@@ -537,7 +573,7 @@ def declared_limits(name):
     out = {}
     for law in LAWS.values():
         for c in law.checks:
-            if c.name == name and not c.when and not c.bound:
+            if c.name == name and not c.when and not c.bound and not c.upper:
                 if c.low is not None:
                     out["min"] = c.low
                 if c.high is not None:

@@ -26,7 +26,7 @@
 /* One law on the structure of one parameter set (independent of the step size). */
 typedef struct {
     Material mat;
-    int smooth, rigid, free_, newmark, substeps;
+    int smooth, rigid, free_, newmark, newmark_start, substeps;
     double c_b, m_b, k_s, c_s, rho, gamma, beta;
     Matrices mx;                            /* eq. 22.11 with k_b = k_lin */
     double aug[2][BEARING_NW][BEARING_NW];  /* w' = aug w; [1] elastic or stuck, [0] slipping */
@@ -40,6 +40,7 @@ typedef struct {
 typedef struct {
     int per, n;  /* event-detection substeps per user substep, and in all */
     double hs;
+    double need;  /* the substeps a refused step size needs (bearing_maps' 2) */
     double map[2][N_STATE][BEARING_NW];
 } BearingMap;
 
@@ -47,12 +48,25 @@ typedef struct {
  * accelerations e, s and the base shear, which do not involve the bearing, it takes). */
 void bearing_init(Bearing *b, const double *r, const int *i, const Structure *s);
 
-/* The maps of step size h: 0, 1 if not finite, 2 if it needs more than MAX_SUBSTEPS. */
+/* The maps of step size h: 0, 1 if not finite, 2 if it needs more than MAX_SUBSTEPS (map->need
+ * of them). */
 int bearing_maps(const Bearing *b, double h, BearingMap *map);
 
-/* One communication step on the outputs: 0, or 1 and nothing written (chatter, or an output
- * that is not finite). */
+/* Why a step fails (bearing_step's and model_step's codes beyond 1, an output not finite) */
+#define BEARING_CHATTER 2      /* an EPP law: more than MAX_EVENTS Taylor segments in the step */
+#define BEARING_OVER_BUDGET 3  /* Bouc-Wen: more than bearing_bw_budget(n) RK4 steps */
+/* RK4 steps a step of n nominal substeps may take: BW_BUDGET each, BW_MAX_STEPS in all
+   (bearings.py bw_budget) */
+long bearing_bw_budget(long n);
+
+/* One communication step on the outputs: 0, or a code and nothing written (1: an output not
+ * finite; BEARING_CHATTER; BEARING_OVER_BUDGET). */
 int bearing_step(const Bearing *b, const BearingMap *map, double h, double *out, double ag,
                  double r);
+
+/* The step from the start time: Newmark with newmark_start 2 from a_n = 0 in its first
+ * substep (OpenSees'), else bearing_step. */
+int bearing_first_step(const Bearing *b, const BearingMap *map, double h, double *out,
+                       double ag, double r);
 
 #endif

@@ -14,8 +14,12 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "constants.h"
 #include "linalg.h"
 #include "messages.h"
+
+/* pi as Python's math.pi (M_PI is not C99) */
+#define M_PI_VALUE 3.141592653589793
 
 /* -- parameters (kernel.validate) ----------------------------------------------------------- */
 
@@ -49,6 +53,9 @@ int kernel_validate(const double *r, const int *i, char *msg, size_t size) {
     if (i[VR_INTEGRATOR] != INTEGRATOR_EXACT && i[VR_INTEGRATOR] != INTEGRATOR_NEWMARK)
         return param_invalid_int(msg, size, VR_INTEGRATOR, i[VR_INTEGRATOR],
                                  "1 (exact) or 2 (Newmark-beta)");
+    if (i[VR_NEWMARK_START] != NEWMARK_EQUILIBRIUM && i[VR_NEWMARK_START] != NEWMARK_AT_REST)
+        return param_invalid_int(msg, size, VR_NEWMARK_START, i[VR_NEWMARK_START],
+                                 "1 (equilibrium) or 2 (at rest, OpenSees')");
     if (i[VR_SUBSTEPS] < 1)
         return param_invalid_int(msg, size, VR_SUBSTEPS, i[VR_SUBSTEPS], "an integer >= 1");
     if (!isfinite(g)) return param_invalid_real(msg, size, VR_NEWMARK_GAMMA, g, "a finite number");
@@ -99,13 +106,23 @@ void kernel_state_space(const Matrices *mat, double a[N_STATE * N_STATE], double
     }
 }
 
+void kernel_frequencies(const Matrices *mat, double w[3]) {
+    double sym[3][3], lam[3] = {0, 0, 0};
+    int n = mat->n_dof, a, b;
+    for (a = 0; a < n; a++)
+        for (b = 0; b < n; b++)
+            sym[a][b] = mat->k[a][b] * (1.0 / sqrt(mat->m[a])) * (1.0 / sqrt(mat->m[b]));
+    linalg_eigvals_symmetric(n, sym, lam);
+    /* Python's max(lam, 0.0): lam unless 0.0 > lam (NaN stays NaN) */
+    for (a = 0; a < 3; a++) w[a] = a < n ? sqrt(0.0 > lam[a] ? 0.0 : lam[a]) : 0.0;
+}
+
 void kernel_calculated(const double *r, const int *i, double *out) {
     Matrices mat;
-    double sym[3][3], lam[3] = {0, 0, 0};
     double m_e = r[VR_EQUIPMENT_MASS], m_s = r[VR_STRUCTURE_MASS], m_b = r[VR_BASE_MASS];
     double k_e = r[VR_EQUIPMENT_STIFFNESS], k_s = r[VR_STRUCTURE_STIFFNESS];
     double k_b = r[VR_BEARING_STIFFNESS], w_s;
-    int n, a, b, j;
+    int j;
     /* the Python kernel's formulas raise where these are not usable: then all are NaN */
     for (j = 0; j < N_PHYSICAL; j++)
         if (physical_invalid(PHYSICAL[j], r[PHYSICAL[j]], NULL, 0)) {
@@ -113,12 +130,7 @@ void kernel_calculated(const double *r, const int *i, double *out) {
             return;
         }
     kernel_matrices(&mat, r, k_b, i[VR_FIXED_BASE] != 0);
-    n = mat.n_dof;
-    for (a = 0; a < n; a++)
-        for (b = 0; b < n; b++)
-            sym[a][b] = mat.k[a][b] * (1.0 / sqrt(mat.m[a])) * (1.0 / sqrt(mat.m[b]));
-    linalg_eigvals_symmetric(n, sym, lam);
-    for (a = 0; a < 3; a++) out[a] = a < n ? sqrt(lam[a] > 0.0 ? lam[a] : 0.0) : 0.0;
+    kernel_frequencies(&mat, out);
     w_s = sqrt(k_s / m_s);
     out[3] = sqrt(k_b / (m_e + m_s + m_b));                          /* eq. 22.13 */
     out[4] = sqrt(k_e / m_e);
@@ -126,6 +138,75 @@ void kernel_calculated(const double *r, const int *i, double *out) {
     out[6] = sqrt(k_b / m_b);
     out[7] = k_s > 0.0 ? sqrt((k_b / k_s) / (2.0 * (1.0 + (m_b + m_e) / m_s))) : INFINITY;
     out[8] = w_s > 0.0 ? out[4] / w_s : INFINITY;                      /* eq. 22.26 above */
+}
+
+/* -- the conditioning bound (kernel.validate_conditioning) ----------------------------------- */
+
+/* the degrees of freedom (kernel.DOFS): name, mass, the springs and dashpots of its row of K
+ * and C (-1: none; BEARING_VR: the law's parameters of k_b) */
+#define BEARING_VR (-2)
+static const struct { const char *name; int mass, springs[2], dashpots[2]; } DOFS[3] = {
+    {"equipment", VR_EQUIPMENT_MASS, {VR_EQUIPMENT_STIFFNESS, -1}, {VR_EQUIPMENT_DAMPING, -1}},
+    {"superstructure", VR_STRUCTURE_MASS, {VR_STRUCTURE_STIFFNESS, VR_EQUIPMENT_STIFFNESS},
+     {VR_STRUCTURE_DAMPING, VR_EQUIPMENT_DAMPING}},
+    {"base mat", VR_BASE_MASS, {VR_STRUCTURE_STIFFNESS, BEARING_VR},
+     {VR_STRUCTURE_DAMPING, VR_BEARING_DAMPING}}};
+
+static void add_candidate(int *list, int *n, const double *r, int vr) {
+    int j;
+    if (!(r[vr] > 0.0)) return;
+    for (j = 0; j < *n; j++) if (list[j] == vr) return;
+    list[(*n)++] = vr;
+}
+
+int kernel_validate_conditioning(const double *r, const int *i, double k_b,
+                                 const int *bearing_vrs, int n_bearing, char *msg,
+                                 size_t size) {
+    Matrices mat;
+    double w[3], floor_ = 2.0 * M_PI_VALUE / CONDITION_PERIOD, w_ref, w_n, kappa, ratio[3];
+    double worst = -1.0;
+    int n, j, q, dof = 0, bad, candidates[8], n_candidates = 0, blame;
+    char text[256], value[40];
+    kernel_matrices(&mat, r, k_b, i[VR_FIXED_BASE] != 0);
+    n = mat.n_dof;
+    kernel_frequencies(&mat, w);
+    bad = isnan(w[0]) || isnan(w[1]) || isnan(w[2]);
+    w_ref = w[0] > floor_ && !bad ? w[0] : floor_;
+    w_n = w[0];
+    for (j = 1; j < 3; j++) if (w[j] > w_n) w_n = w[j];
+    w_n = w_n / w_ref;
+    kappa = w_n * w_n;
+    for (j = 0; j < n; j++) {
+        double stiff = mat.k[j][j] / mat.m[j] / (w_ref * w_ref);
+        double damped = mat.c[j][j] / mat.m[j] / w_ref;
+        ratio[j] = damped > stiff ? damped : stiff;
+        if (damped > kappa) kappa = damped;
+    }
+    if (bad || !isfinite(kappa)) kappa = INFINITY;
+    if (kappa <= CONDITION_BOUND) return 0;
+    for (j = 1; j < n; j++) if (ratio[j] > ratio[dof]) dof = j;
+    candidates[n_candidates++] = DOFS[dof].mass;
+    for (j = 0; j < 4; j++) {
+        int vr = j < 2 ? DOFS[dof].springs[j] : DOFS[dof].dashpots[j - 2];
+        if (vr == BEARING_VR)
+            for (q = 0; q < n_bearing; q++) add_candidate(candidates, &n_candidates, r,
+                                                          bearing_vrs[q]);
+        else if (vr >= 0)
+            add_candidate(candidates, &n_candidates, r, vr);
+    }
+    blame = DOFS[dof].mass;
+    for (j = 0; j < n_candidates; j++) {
+        int vr = candidates[j];
+        double ref = VARS[vr].start > 0.0 ? VARS[vr].start : VARS[VR_BEARING_STIFFNESS].start;
+        double off = fabs(log10(r[vr]) - log10(ref));
+        if (off > worst) { blame = vr; worst = off; }
+    }
+    repr_double(r[blame], value, sizeof value);
+    snprintf(text, sizeof text, "such that its fastest mode (the %s's) is at most %.0e times as "
+             "stiff as omega_1 = %.4g rad/s (here %.3g times: its accelerations lose up to "
+             "1e-14 of that to round-off; take it as rigid)", DOFS[dof].name, CONDITION_BOUND,
+             w_ref, kappa);
+    return param_invalid(msg, size, blame, value, text);
 }
 
 /* -- set-up: the output rows (kernel.output_rows) ------------------------------------------- */
@@ -136,6 +217,7 @@ void kernel_init(Structure *s, const double *r, const int *i) {
     kernel_matrices(&s->mat, r, r[VR_BEARING_STIFFNESS], fb);
     n = s->mat.n_dof;
     s->integrator = i[VR_INTEGRATOR];
+    s->newmark_start = i[VR_NEWMARK_START];
     s->substeps = i[VR_SUBSTEPS];
     s->gamma = r[VR_NEWMARK_GAMMA];
     s->beta = r[VR_NEWMARK_BETA];
@@ -191,16 +273,18 @@ int kernel_exact_map(const Structure *s, double h, StepMap *map) {
 }
 
 /* One Newmark-beta step of the n DoF from (x, v) under the line (ag, slope), as the kernel's
- * newmark_map: a_0 from equilibrium at the start, the effective-stiffness solve at the end. */
+ * newmark_map: a_0 from equilibrium at the start (at_rest: 0, OpenSees' first step), the
+ * effective-stiffness solve at the end. */
 static void newmark_step(const Structure *st, double s_inv[3][3], double h, const double *x,
-                         const double *v, double ag, double slope, double *x1, double *v1) {
+                         const double *v, double ag, double slope, int at_rest, double *x1,
+                         double *v1) {
     const Matrices *md = &st->mat;
     int n = md->n_dof, p, q;
     double g = st->gamma, be = st->beta, a0[3], xp[3], vp[3], rhs[3];
     for (p = 0; p < n; p++) {
         double sum = 0.0;
         for (q = 0; q < n; q++) sum += md->c[p][q] * v[q] + md->k[p][q] * x[q];
-        a0[p] = (-md->m[p] * ag - sum) / md->m[p];
+        a0[p] = at_rest ? 0.0 : (-md->m[p] * ag - sum) / md->m[p];
     }
     for (p = 0; p < n; p++) {
         xp[p] = x[p] + h * v[p] + (0.5 - be) * h * h * a0[p];
@@ -219,7 +303,7 @@ static void newmark_step(const Structure *st, double s_inv[3][3], double h, cons
     }
 }
 
-int kernel_newmark_map(const Structure *st, double h, StepMap *map) {
+static int newmark_map(const Structure *st, double h, int at_rest, StepMap *map) {
     const Matrices *md = &st->mat;
     int n = md->n_dof, p, q, col;
     double s[3][3], s_inv[3][3], x[3], v[3], x1[3], v1[3];
@@ -233,14 +317,22 @@ int kernel_newmark_map(const Structure *st, double h, StepMap *map) {
     for (col = 0; col < 2 * n; col++) {  /* the columns of Phi: unit states, no input */
         int j = col < n ? col : 3 + col - n;
         for (p = 0; p < n; p++) { x[p] = (col == p); v[p] = (col == n + p); }
-        newmark_step(st, s_inv, h, x, v, 0.0, 0.0, x1, v1);
+        newmark_step(st, s_inv, h, x, v, 0.0, 0.0, at_rest, x1, v1);
         for (p = 0; p < n; p++) { map->phi[p][j] = x1[p]; map->phi[3 + p][j] = v1[p]; }
     }
-    newmark_step(st, s_inv, h, zero, zero, 1.0, 0.0, x1, v1);
+    newmark_step(st, s_inv, h, zero, zero, 1.0, 0.0, at_rest, x1, v1);
     for (p = 0; p < n; p++) { map->ga[p] = x1[p]; map->ga[3 + p] = v1[p]; }
-    newmark_step(st, s_inv, h, zero, zero, 0.0, 1.0, x1, v1);
+    newmark_step(st, s_inv, h, zero, zero, 0.0, 1.0, at_rest, x1, v1);
     for (p = 0; p < n; p++) { map->gr[p] = x1[p]; map->gr[3 + p] = v1[p]; }
     return !map_finite(map);
+}
+
+int kernel_newmark_map(const Structure *st, double h, StepMap *map) {
+    return newmark_map(st, h, 0, map);
+}
+
+int kernel_newmark_map_at_rest(const Structure *st, double h, StepMap *map) {
+    return newmark_map(st, h, 1, map);
 }
 
 /* -- the linear stepper (kernel.make_stepper) ------------------------------------------------ */
@@ -248,17 +340,18 @@ int kernel_newmark_map(const Structure *st, double h, StepMap *map) {
 /* the running peaks' outputs, as offsets into out[] (state entries or rows) */
 static const int PEAK_SOURCES[N_PEAKS] = PEAK_SOURCE_VRS;
 
-int kernel_step(const Structure *s, const StepMap *mp, double h, double *out, double ag,
-                double r) {
+/* kernel_step with n substeps of the step h */
+static int step_n(const Structure *s, const StepMap *mp, double h, int n, double *out, double ag,
+                  double r) {
     /* y: the state, then the rows, as out[] holds them */
     double y[FIRST_PEAK], zn[N_STATE], a = ag, peak[N_PEAKS], sum = 0.0;
     double *z = y, *row = y + N_STATE;
     int j, p, q;
     memcpy(z, out, N_STATE * sizeof *z);
     memcpy(peak, out + FIRST_PEAK, sizeof peak);
-    for (j = 1; j <= s->substeps; j++) {
+    for (j = 1; j <= n; j++) {
         /* the substep's end within the step; the last one is h itself */
-        double tau = j == s->substeps ? h : h * j / s->substeps;
+        double tau = j == n ? h : h * j / n;
         for (p = 0; p < N_STATE; p++) {
             double acc = 0.0;
             for (q = 0; q < N_STATE; q++) acc += mp->phi[p][q] * z[q];
@@ -281,5 +374,21 @@ int kernel_step(const Structure *s, const StepMap *mp, double h, double *out, do
     if (!isfinite(sum)) return 1;
     memcpy(out, y, sizeof y);
     memcpy(out + FIRST_PEAK, peak, sizeof peak);
+    return 0;
+}
+
+int kernel_step(const Structure *s, const StepMap *map, double h, double *out, double ag,
+                double r) {
+    return step_n(s, map, h, s->substeps, out, ag, r);
+}
+
+int kernel_first_step(const Structure *s, const StepMap *start, const StepMap *map, double h,
+                      double *out, double ag, double r) {
+    double tmp[N_OUTPUTS], hs = h / s->substeps;
+    memcpy(tmp, out, sizeof tmp);
+    if (step_n(s, start, hs, 1, tmp, ag, r)) return 1;
+    if (s->substeps > 1 && step_n(s, map, h - hs, s->substeps - 1, tmp, ag + r * hs, r))
+        return 1;
+    memcpy(out, tmp, sizeof tmp);
     return 0;
 }

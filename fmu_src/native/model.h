@@ -18,13 +18,16 @@
  * bearing's in bmap). The structure comes first: a Model * is also its Structure *. */
 typedef struct {
     Structure s;
-    struct { double h; StepMap map; BearingMap bmap; } cache[CACHE_SIZE];
+    struct { double h; StepMap map, start; BearingMap bmap; } cache[CACHE_SIZE];
     int n_cache;
     double h, h_tol;                /* the current step size (NaN: none) and its tolerance */
     StepMap current;                /* its map (a copy: the cache reorders) */
+    StepMap start;                  /* OpenSees' first substep's (newmark_start 2) */
     int nonlinear;                  /* a nonlinear bearing law (laws.h) */
     Bearing bearing;
     BearingMap bcurrent;
+    double r[N_VR];                 /* the parameter set's Reals, and its law: the messages */
+    int law;
 } Model;
 
 /* 0 if the parameters are usable; else 1 and msg holds "parameter NAME = VALUE is invalid:
@@ -39,9 +42,19 @@ const char *model_select(Model *model, double h, char *why, size_t size);
 
 /* One communication step of the current size on the outputs out[0 .. N_OUTPUTS): the state
  * (x_e, x_s, x_b, v_e, v_s, v_b) first, then the rows (accelerations, forces, drift,
- * deformation), then the running peaks, then the bearing's. 0, or 1 and nothing written if
- * the step failed (an output not finite; a nonlinear bearing's chatter). */
+ * deformation), then the running peaks, then the bearing's. 0, or a code and nothing written
+ * if the step failed (1: an output not finite; a nonlinear bearing's budget, bearings.h):
+ * model_failure says why. */
 int model_step(const Model *model, double *out, double ag, double r);
+
+/* The step from the start time (model.py's Model.first): model_step, but with newmark_start 2
+ * Newmark's first substep from a_n = 0 (OpenSees'). */
+int model_first_step(const Model *model, double *out, double ag, double r);
+
+/* Why a step from the input line (ag, r) failed with model_step's code into why: an output
+ * not finite (1), or a nonlinear bearing's budget (bearings.h's codes), in the pythonfmu
+ * FMU's words. */
+void model_failure(const Model *model, int code, double ag, double r, char *why, size_t size);
 
 /* sizeof(Model), for callers through a foreign-function interface (the tests). */
 size_t model_sizeof(void);

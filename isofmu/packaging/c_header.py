@@ -108,14 +108,19 @@ def law_table_header(laws, variables, guard="ISOFMU_LAW_TABLE_H"):
               "LawFamily;",
               "typedef enum { WHEN_EQ, WHEN_GT } WhenOp;",
               "/* one requirement (laws.Check): holds when low <= x (low < x if open_low; low = "
-              "-r[bound_vr] if bound_vr >= 0) and x <= high, where every condition holds */",
+              "-r[bound_vr] if bound_vr >= 0) and x <= high (high = r[upper_vr] if upper_vr >= "
+              "0), where every condition holds */",
               "typedef struct {",
               "    int vr; const char *text; int finite;",
               "    int has_low; double low; int open_low; int bound_vr; int has_high; double high;",
+              "    int upper_vr;",
               "    int n_when; int when_vr[3]; WhenOp when_op[3]; double when_value[3];",
               "} LawCheck;",
+              "/* a law's name, family, its checks in LAW_CHECKS, the parameters of its initial "
+              "stiffness (laws.Law.stiffness_parameters) */",
               "typedef struct {",
               "    const char *name; LawFamily family; int first_check, n_checks;",
+              "    int n_stiffness, stiffness_vr[2], n_strength, strength_vr[2];",
               "} LawInfo;",
               "", "static const LawCheck LAW_CHECKS[] = {"]
     info, n = [], 0
@@ -127,7 +132,7 @@ def law_table_header(laws, variables, guard="ISOFMU_LAW_TABLE_H"):
                 f"    {{{index[c.name]}, {_c_string(c.text)}, {int(c.finite)}, "
                 f"{int(c.low is not None)}, {_c_double(c.low)}, {int(c.open_low)}, "
                 f"{index[c.bound] if c.bound else -1}, {int(c.high is not None)}, "
-                f"{_c_double(c.high)}, {len(c.when)}, "
+                f"{_c_double(c.high)}, {index[c.upper] if c.upper else -1}, {len(c.when)}, "
                 "{" + ", ".join(str(index[w[0]]) if w[0] else "-1" for w in when) + "}, "
                 "{" + ", ".join(_OPS[w[1]] for w in when) + "}, "
                 "{" + ", ".join(_c_double(w[2]) for w in when) + "}},")
@@ -135,8 +140,17 @@ def law_table_header(laws, variables, guard="ISOFMU_LAW_TABLE_H"):
     if n == 0:
         lines.append("    {0}")
     lines += ["};", "", "static const LawInfo LAWS_INFO[LAW_MAX + 1] = {",
-              '    {"", LAW_FAMILY_LINEAR, 0, 0},  /* no law 0 */']
-    lines += [f"    {{{_c_string(law.name)}, {_FAMILY[law.family]}, {first}, {count}}},"
-              f"  /* {code} */" for code, law, first, count in info]
+              '    {"", LAW_FAMILY_LINEAR, 0, 0, 0, {-1, -1}, 0, {-1, -1}},  /* no law 0 */']
+    for code, law, first, count in info:
+        lists = []
+        for what, names in (("stiffness", law.stiffness_parameters),
+                            ("strength", law.strength_parameters)):
+            if len(names) > 2:
+                raise ValueError(f"law {law.name}: the C table holds 2 {what} parameters, not "
+                                 f"{len(names)}")
+            vrs = [index[n] for n in names] + [-1] * (2 - len(names))
+            lists.append(f"{len(names)}, {{{vrs[0]}, {vrs[1]}}}")
+        lines.append(f"    {{{_c_string(law.name)}, {_FAMILY[law.family]}, {first}, {count}, "
+                     f"{lists[0]}, {lists[1]}}},  /* {code} */")
     lines += ["};", "", f"#endif /* {guard} */", ""]
     return "\n".join(lines)
