@@ -451,10 +451,12 @@ def _export_crosscheck(args):
 
 
 def _check(args):
-    """``isofmu check FMU...``: every compliance check on every FMU, one table, the number of
-    failed checks as the exit code (at most 125), optionally JUnit XML."""
+    """``isofmu check FMU...``: every compliance check on every FMU, one table, optionally JUnit
+    XML and GitHub annotations; exits 0 if no check failed, 1 if one did (``--strict``: or was
+    skipped), 2 for bad arguments or a checker that could not run (isofmu.interop.check)."""
+    import os
     import zipfile
-    from .interop.check import FAILED, check, format_table, junit_xml
+    from .interop import check as chk
     from .results.output import atomic
     for fmu in args.fmu:
         if not Path(fmu).is_file():
@@ -463,19 +465,35 @@ def _check(args):
             return _error(f"check: {fmu}: not an FMU (not a zip file)")
     if args.junit and (Path(args.junit).is_dir() or not Path(args.junit).parent.is_dir()):
         return _error(f"--junit {args.junit}: not a file in an existing folder")
-    results = {fmu: check(fmu) for fmu in args.fmu}
-    print(format_table(results))
-    failed = sum(r.status == FAILED for rs in results.values() for r in rs)
+    for name in ("timeout", "stop_time", "step"):
+        value = getattr(args, name)
+        if value is not None and not (value > 0 and value < float("inf")):
+            return _error(f"--{name.replace('_', '-')} {value}: not a positive number")
+    opts = chk.Options(timeout=args.timeout, stop_time=args.stop_time, step=args.step)
+    results = {fmu: chk.check(fmu, opts=opts) for fmu in args.fmu}
+    print(chk.format_table(results))
+    if args.annotations or os.environ.get("GITHUB_ACTIONS") == "true":
+        for line in chk.annotations(results, strict=args.strict):
+            print(line)
     if args.junit:
         try:
-            atomic(Path(args.junit), lambda tmp: tmp.write_bytes(junit_xml(results)))
+            atomic(Path(args.junit),
+                   lambda tmp: tmp.write_bytes(chk.junit_xml(results, strict=args.strict)))
         except OSError as err:
             return _error(f"--junit {args.junit}: cannot write it ({err.strerror or err})")
         print(f"wrote {args.junit}")
-    total = sum(len(rs) for rs in results.values())
-    print(f"{failed} of {total} checks failed" if failed else
-          f"no check failed ({total} checks on {len(results)} FMU(s))")
-    return min(failed, 125)
+    every = [r for rs in results.values() for r in rs]
+    count = {s: sum(r.status == s for r in every) for s in (chk.FAILED, chk.SKIPPED, chk.ERROR)}
+    code = chk.exit_code(results, strict=args.strict)
+    said = [f"{count[chk.FAILED]} failed"] if count[chk.FAILED] else []
+    if count[chk.SKIPPED]:
+        said.append(f"{count[chk.SKIPPED]} skipped" + (" (--strict: failures)" if args.strict
+                                                        else ""))
+    if count[chk.ERROR]:
+        said.append(f"{count[chk.ERROR]} could not run")
+    print(f"{len(every)} checks on {len(results)} FMU(s): " + (", ".join(said) or "none failed")
+          + f"; exit code {code}")
+    return code
 
 
 def _quiet_matplotlib():
@@ -568,10 +586,22 @@ def main(argv=None):
                    help="also run the FMU with fmpy and compare with the reference (needs scipy)")
     p.set_defaults(func=_export_crosscheck)
     p = sub.add_parser("check", help="run every compliance check available here (fmpy "
-                       "validate, VDMCheck2, fmutool -check, a C smoke run) on FMUs; exits "
-                       "with the number of failed checks")
+                       "validate, VDMCheck2/3, fmutool -check, C smoke runs of CS and ME, "
+                       "reference results) on FMI 2.0 and 3.0 FMUs; exit code 0 none failed, "
+                       "1 a check failed, 2 bad arguments or a checker could not run")
     p.add_argument("fmu", nargs="+", metavar="FMU", help="FMU file(s), ours or any other")
     p.add_argument("--junit", metavar="FILE", help="also write the results as JUnit XML")
+    p.add_argument("--strict", action="store_true",
+                   help="a skipped check (a tool missing here) is a failure")
+    p.add_argument("--timeout", type=float, default=600, metavar="SECONDS",
+                   help="for each external tool and smoke run (default 600)")
+    p.add_argument("--stop-time", type=float, metavar="SECONDS",
+                   help="end of the smoke runs (default: the FMU's default experiment)")
+    p.add_argument("--step", type=float, metavar="SECONDS",
+                   help="step of the smoke runs (default: the FMU's default experiment)")
+    p.add_argument("--annotations", action="store_true",
+                   help="also print GitHub Actions annotations (::error file=...::); on by "
+                        "default when GITHUB_ACTIONS=true")
     p.set_defaults(func=_check)
     args = parser.parse_args(argv)
     try:

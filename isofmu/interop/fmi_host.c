@@ -3,10 +3,11 @@
  * any FMU through FMI alone. Three subcommands share one run (load, instantiate, parameters,
  * set up, initialise, the step loop, terminate, free, unload):
  *
- *   fmi_host smoke  <dir> <model_identifier> <guid> <start_time> <step> <n_steps> [PARAM...]
- *       isofmu check's smoke run (isofmu.interop.check): n steps from the start time, no input
- *       or output; every call is one stdout line "call <name>: <status>" (the steps one line
- *       for all of them), the FMU's logging off.
+ *   fmi_host smoke  <dir> <model_identifier> <guid> <start_time> <stop_time> <step> [PARAM...]
+ *       isofmu check's smoke run (isofmu.interop.check): steps of <step> from the start time
+ *       to the stop time (the last one shortened to end there), no input or output; every
+ *       call is one stdout line "call <name>: <status>" (the steps one line for all of them),
+ *       the FMU's logging off.
  *   fmi_host csv    <dir> <model_identifier> <guid> <input.csv> <output.csv> <step> <input_vr>
  *                   <output_vrs> [PARAM...]
  *       fmpy.simulate_fmu's semantics (tests/hosts/test_other_hosts.py): input.csv is a header
@@ -23,7 +24,8 @@
  *       (%.17g) for every output, over initialization and every step.
  *
  *   <dir>        the unzipped FMU; the binary is <dir>/binaries/<platform>/<id><suffix>
- *                (linux64 .so, win64 .dll, darwin64 .dylib) and resources/ its resources
+ *                (FMI 2.0: linux64 .so, win64 .dll, darwin64 .dylib; FMI 3.0: x86_64-linux,
+ *                x86_64-windows, aarch64-darwin, ...) and resources/ its resources
  *   <output_vrs> comma-separated value references of Real outputs
  *   PARAM        r:VR=VALUE, i:VR=VALUE or b:VR=0|1: Real, Integer or Boolean start values, set
  *                after fmi2Instantiate (before fmi2SetupExperiment)
@@ -42,9 +44,19 @@
  * A pythonfmu FMU's binary embeds CPython without linking libpython: run this host with
  * LD_PRELOAD=<libpython3.x.so.1.0> and PYTHONHOME=<that Python's prefix> for it.
  *
- * The run calls the FMU through a Face (the calls of one FMI version and interface): FMI 2.0
- * co-simulation is the one here; Model Exchange (a fixed-step solver inside step()) and FMI 3.0
- * are further Faces of the same run.
+ * Options (anywhere after the subcommand):
+ *   --face=fmi2cs|fmi2me|fmi3cs|fmi3me  the FMI version and interface (default fmi2cs)
+ *   --nx=N --nz=N  FMI 2.0 Model Exchange: the numbers of continuous states and event
+ *                  indicators (the model description's; FMI 3.0 asks the FMU)
+ *
+ * The run calls the FMU through a Face (the calls of one FMI version and interface). The Model
+ * Exchange Faces integrate with explicit Euler on the step grid inside step(): one Euler step
+ * per grid step, cut at a time event; a state event is a sign change of an event indicator
+ * over a step (FMI 2.0 sec. 3.1, FMI 3.0 sec. 3.1: z > 0 vs z <= 0), found at the step's end
+ * (not located); every event (also CompletedIntegratorStep's enterEventMode) goes through
+ * Event Mode and the NewDiscreteStates/UpdateDiscreteStates iteration until no update is
+ * needed, the states read back when valuesOfContinuousStatesChanged (FMI 2.0 fig. 6, FMI 3.0
+ * fig. 39). terminateSimulation ends the run early (reported, not an error).
  */
 
 #ifndef _WIN32
@@ -59,12 +71,25 @@
 #include <string.h>
 
 #include "fmi2FunctionTypes.h"
+#include "fmi3FunctionTypes.h"
+
+/* FMI 3.0's <arch>: binaries/<arch>-<sys> (FMI 3.0 sec. 2.5.1.1) */
+#if defined(__x86_64__) || defined(_M_X64)
+#define ARCH3 "x86_64"
+#elif defined(__aarch64__) || defined(_M_ARM64)
+#define ARCH3 "aarch64"
+#elif defined(__i386__) || defined(_M_IX86)
+#define ARCH3 "x86"
+#else
+#define ARCH3 "unknown"
+#endif
 
 /* -- the platform shim -------------------------------------------------------------------- */
 
 #ifdef _WIN32
 #include <windows.h>
 #define PLATFORM (sizeof(void *) == 8 ? "win64" : "win32")
+#define PLATFORM3 ARCH3 "-windows"
 #define LIB_SUFFIX ".dll"
 #define SEP "\\"
 #define URI_KEEP "-._~/:" /* the drive's colon stays: file:///C:/... */
@@ -107,9 +132,11 @@ static double now(void)
 #include <time.h>
 #ifdef __APPLE__
 #define PLATFORM "darwin64"
+#define PLATFORM3 ARCH3 "-darwin"
 #define LIB_SUFFIX ".dylib"
 #else
 #define PLATFORM (sizeof(void *) == 8 ? "linux64" : "linux32")
+#define PLATFORM3 ARCH3 "-linux"
 #define LIB_SUFFIX ".so"
 #endif
 #define SEP "/"
@@ -168,6 +195,8 @@ typedef struct {
 typedef struct Face {
     const char *prefix;    /* "fmi2": the names of its calls and statuses */
     const char *step_call; /* what step() calls, for the trace's one line for all steps */
+    const char *platform;  /* binaries/<platform> */
+    int resource_uri;      /* resources as a file:// URI (FMI 2.0), else a path ending in SEP */
     /* find the functions (values: the get/set ones too) and check the version; exits 2 */
     void (*load)(void *lib, int values);
     void (*instantiate)(const char *name, const char *guid, const char *resources,
@@ -189,6 +218,11 @@ static struct {
     int live;           /* an instance that may be freed */
     long step, n_steps; /* the step under way, 1-based (0: outside the loop) */
     int n_warnings, n_log_messages;
+    int stopped;        /* the FMU asked to end the simulation (terminateSimulation) */
+    double t_stopped;
+    long n_events;      /* Model Exchange: event iterations after initialization */
+    size_t nx, nz;      /* Model Exchange: continuous states and event indicators */
+    double t0;          /* the start time */
 } host;
 
 /* the statuses' names without the prefix (fmi2Status and fmi3Status share the values) */
@@ -295,7 +329,7 @@ static char *file_uri(const char *path)
     return uri;
 }
 
-/* -- the FMI 2.0 co-simulation Face ------------------------------------------------------- */
+/* -- the FMI 2.0 Faces: co-simulation and Model Exchange -------------------------------- */
 
 static struct {
     void *lib;
@@ -308,30 +342,54 @@ static struct {
     fmi2EnterInitializationModeTYPE *EnterInitializationMode;
     fmi2ExitInitializationModeTYPE *ExitInitializationMode;
     fmi2DoStepTYPE *DoStep;
+    fmi2GetBooleanStatusTYPE *GetBooleanStatus; /* optional: a discarded step's reason */
+    fmi2GetRealStatusTYPE *GetRealStatus;
     fmi2TerminateTYPE *Terminate;
     fmi2SetRealTYPE *SetReal;
     fmi2SetIntegerTYPE *SetInteger;
     fmi2SetBooleanTYPE *SetBoolean;
     fmi2GetRealTYPE *GetReal;
+    /* Model Exchange */
+    fmi2EnterEventModeTYPE *EnterEventMode;
+    fmi2NewDiscreteStatesTYPE *NewDiscreteStates;
+    fmi2EnterContinuousTimeModeTYPE *EnterContinuousTimeMode;
+    fmi2CompletedIntegratorStepTYPE *CompletedIntegratorStep;
+    fmi2SetTimeTYPE *SetTime;
+    fmi2SetContinuousStatesTYPE *SetContinuousStates;
+    fmi2GetDerivativesTYPE *GetDerivatives;
+    fmi2GetEventIndicatorsTYPE *GetEventIndicators;
+    fmi2GetContinuousStatesTYPE *GetContinuousStates;
+    fmi2Type type;
 } f2;
 
 /* *function = the binary's function name (copied: ISO C has no void * -> function pointer) */
-static void need(const char *name, void *function)
+static void need_in(void *lib, const char *name, void *function)
 {
-    void *f = lib_symbol(f2.lib, name);
+    void *f = lib_symbol(lib, name);
     if (!f) fail(2, "the FMU binary does not export %s", name);
     memcpy(function, &f, sizeof f);
 }
 
 /* f2.<name> = fmi2<name> of the binary */
-#define NEED(name) need("fmi2" #name, &f2.name)
+#define NEED(name) need_in(f2.lib, "fmi2" #name, &f2.name)
 
 static void f2_load(void *lib, int values)
 {
     f2.lib = lib;
     NEED(GetTypesPlatform); NEED(GetVersion); NEED(Instantiate); NEED(FreeInstance);
     NEED(SetupExperiment); NEED(EnterInitializationMode); NEED(ExitInitializationMode);
-    NEED(DoStep); NEED(Terminate);
+    NEED(Terminate);
+    if (f2.type == fmi2CoSimulation) {
+        NEED(DoStep);
+        void *b = lib_symbol(lib, "fmi2GetBooleanStatus"), *r = lib_symbol(lib,
+                                                                           "fmi2GetRealStatus");
+        memcpy(&f2.GetBooleanStatus, &b, sizeof b);
+        memcpy(&f2.GetRealStatus, &r, sizeof r);
+    } else {
+        NEED(EnterEventMode); NEED(NewDiscreteStates); NEED(EnterContinuousTimeMode);
+        NEED(CompletedIntegratorStep); NEED(SetTime); NEED(SetContinuousStates);
+        NEED(GetDerivatives); NEED(GetEventIndicators); NEED(GetContinuousStates);
+    }
     if (values) { /* a smoke run sets and gets nothing: it asks for no more than it calls */
         NEED(SetReal); NEED(SetInteger); NEED(SetBoolean); NEED(GetReal);
     }
@@ -360,7 +418,7 @@ static void f2_instantiate(const char *name, const char *guid, const char *resou
     callbacks.logger = f2_logger;
     callbacks.allocateMemory = calloc;
     callbacks.freeMemory = free;
-    f2.c = f2.Instantiate(name, fmi2CoSimulation, guid, resources, &callbacks, fmi2False,
+    f2.c = f2.Instantiate(name, f2.type, guid, resources, &callbacks, fmi2False,
                           logging_on ? fmi2True : fmi2False);
     if (!f2.c) {
         tell("fmi2Instantiate", "NULL");
@@ -412,9 +470,21 @@ static void f2_get_real(const unsigned *vr, size_t n, double *v)
     check(f2.GetReal(f2.c, vr, n, v), "fmi2GetReal");
 }
 
+/* fmi2Discard with fmi2GetBooleanStatus(fmi2Terminated) true is the FMU ending the simulation
+ * (FMI 2.0 sec. 4.2.3), not an error */
 static void f2_step(double t, double h)
 {
-    check(f2.DoStep(f2.c, t, h, fmi2True), "fmi2DoStep");
+    const fmi2Status s = f2.DoStep(f2.c, t, h, fmi2True);
+    fmi2Boolean terminated = fmi2False;
+    if (s == fmi2Discard && f2.GetBooleanStatus &&
+        f2.GetBooleanStatus(f2.c, fmi2Terminated, &terminated) == fmi2OK && terminated) {
+        fmi2Real last = t;
+        if (f2.GetRealStatus) f2.GetRealStatus(f2.c, fmi2LastSuccessfulTime, &last);
+        host.stopped = 1;
+        host.t_stopped = last;
+        return;
+    }
+    check(s, "fmi2DoStep");
 }
 
 static void f2_terminate(void) { check(f2.Terminate(f2.c), "fmi2Terminate"); }
@@ -426,9 +496,394 @@ static void f2_free_instance(void)
     if (host.trace) say("call fmi2FreeInstance: done");
 }
 
-static const Face FMI2_CS = {"fmi2", "fmi2DoStep", f2_load, f2_instantiate, f2_setup,
-                             f2_enter_init, f2_exit_init, f2_set_parameter, f2_set_real,
-                             f2_get_real, f2_step, f2_terminate, f2_free_instance};
+static const Face FMI2_CS = {"fmi2", "fmi2DoStep", PLATFORM, 1, f2_load, f2_instantiate,
+                             f2_setup, f2_enter_init, f2_exit_init, f2_set_parameter,
+                             f2_set_real, f2_get_real, f2_step, f2_terminate,
+                             f2_free_instance};
+
+/* -- Model Exchange: explicit Euler and the event iteration, for either FMI version ------- */
+
+/* what the solver calls; each exits through check() on a status worse than a warning */
+typedef struct {
+    void (*set_time)(double t);
+    void (*set_states)(const double *x);
+    void (*get_states)(double *x);
+    void (*get_derivatives)(double *dx);
+    void (*get_indicators)(double *z);
+    /* *enter: enter Event Mode now; *stop: terminateSimulation */
+    void (*completed_step)(int *enter, int *stop);
+    void (*enter_event_mode)(void);
+    /* one NewDiscreteStates/UpdateDiscreteStates: *again (newDiscreteStatesNeeded), *stop,
+     * *changed (valuesOfContinuousStatesChanged), *timed and *t_next (nextEventTime) */
+    void (*update)(int *again, int *stop, int *changed, int *timed, double *t_next);
+    void (*enter_ct_mode)(void);
+} MeCalls;
+
+#define MAX_EVENT_ITERATIONS 1000
+
+static struct {
+    const MeCalls *calls;
+    double t, t_next; /* the solver's time; the next time event if timed */
+    int timed;
+    double *x, *dx, *z, *z_before;
+} me;
+
+static void me_allocate(const MeCalls *calls)
+{
+    me.calls = calls;
+    me.t = host.t0;
+    me.x = xcalloc(host.nx, sizeof *me.x);
+    me.dx = xcalloc(host.nx, sizeof *me.dx);
+    me.z = xcalloc(host.nz, sizeof *me.z);
+    me.z_before = xcalloc(host.nz, sizeof *me.z_before);
+}
+
+/* the event iteration in Event Mode (super-dense time), then Continuous-Time Mode; the states
+ * read again if the FMU changed them (and always at the start) */
+static void me_event_iteration(int first)
+{
+    int again = 1, stop = 0, changed = 0, n = 0;
+    while (again && !stop) {
+        if (++n > MAX_EVENT_ITERATIONS)
+            fail(3, "the event iteration at t = %.17g did not end after %d calls of %s",
+                 me.t, MAX_EVENT_ITERATIONS, host.face->prefix[3] == '2' ?
+                 "fmi2NewDiscreteStates" : "fmi3UpdateDiscreteStates");
+        int changed_now = 0;
+        me.calls->update(&again, &stop, &changed_now, &me.timed, &me.t_next);
+        changed |= changed_now;
+    }
+    if (stop) {
+        host.stopped = 1;
+        host.t_stopped = me.t;
+        return;
+    }
+    if (me.timed && !(me.t_next > me.t))
+        fail(3, "nextEventTime %.17g is not after the current time %.17g", me.t_next, me.t);
+    me.calls->enter_ct_mode();
+    if (first || changed) me.calls->get_states(me.x);
+    me.calls->get_indicators(me.z);
+    memcpy(me.z_before, me.z, host.nz * sizeof *me.z);
+}
+
+/* one grid step [t, t + h]: Euler steps cut at time events, an event iteration after each
+ * event */
+static void me_step(double t, double h)
+{
+    const double t_end = t + h;
+    me.t = t;
+    while (me.t < t_end && !host.stopped) {
+        double t_next = t_end;
+        if (me.timed && me.t_next < t_end) t_next = me.t_next;
+        me.calls->get_derivatives(me.dx);
+        for (size_t i = 0; i < host.nx; i++) me.x[i] += (t_next - me.t) * me.dx[i];
+        me.t = t_next;
+        me.calls->set_time(me.t);
+        me.calls->set_states(me.x);
+        me.calls->get_indicators(me.z);
+        int state_event = 0, enter = 0, stop = 0;
+        for (size_t i = 0; i < host.nz; i++)
+            state_event |= (me.z_before[i] > 0) != (me.z[i] > 0);
+        memcpy(me.z_before, me.z, host.nz * sizeof *me.z);
+        me.calls->completed_step(&enter, &stop);
+        if (stop) {
+            host.stopped = 1;
+            host.t_stopped = me.t;
+            return;
+        }
+        const int time_event = me.timed && me.t >= me.t_next;
+        if (state_event || time_event || enter) {
+            host.n_events++;
+            me.calls->enter_event_mode();
+            me_event_iteration(0);
+        }
+    }
+}
+
+/* -- the FMI 2.0 Model Exchange Face -------------------------------------------------------- */
+
+static void f2me_set_time(double t) { check(f2.SetTime(f2.c, t), "fmi2SetTime"); }
+static void f2me_set_states(const double *x)
+{
+    check(f2.SetContinuousStates(f2.c, x, host.nx), "fmi2SetContinuousStates");
+}
+static void f2me_get_states(double *x)
+{
+    check(f2.GetContinuousStates(f2.c, x, host.nx), "fmi2GetContinuousStates");
+}
+static void f2me_get_derivatives(double *dx)
+{
+    check(f2.GetDerivatives(f2.c, dx, host.nx), "fmi2GetDerivatives");
+}
+static void f2me_get_indicators(double *z)
+{
+    check(f2.GetEventIndicators(f2.c, z, host.nz), "fmi2GetEventIndicators");
+}
+static void f2me_completed_step(int *enter, int *stop)
+{
+    fmi2Boolean e = fmi2False, s = fmi2False;
+    check(f2.CompletedIntegratorStep(f2.c, fmi2True, &e, &s), "fmi2CompletedIntegratorStep");
+    *enter = e == fmi2True;
+    *stop = s == fmi2True;
+}
+static void f2me_enter_event_mode(void) { check(f2.EnterEventMode(f2.c), "fmi2EnterEventMode"); }
+static void f2me_update(int *again, int *stop, int *changed, int *timed, double *t_next)
+{
+    fmi2EventInfo e = {0};
+    check(f2.NewDiscreteStates(f2.c, &e), "fmi2NewDiscreteStates");
+    *again = e.newDiscreteStatesNeeded == fmi2True;
+    *stop = e.terminateSimulation == fmi2True;
+    *changed = e.valuesOfContinuousStatesChanged == fmi2True;
+    *timed = e.nextEventTimeDefined == fmi2True;
+    *t_next = e.nextEventTime;
+}
+static void f2me_enter_ct_mode(void)
+{
+    check(f2.EnterContinuousTimeMode(f2.c), "fmi2EnterContinuousTimeMode");
+}
+
+static const MeCalls F2ME_CALLS = {f2me_set_time, f2me_set_states, f2me_get_states,
+                                   f2me_get_derivatives, f2me_get_indicators,
+                                   f2me_completed_step, f2me_enter_event_mode, f2me_update,
+                                   f2me_enter_ct_mode};
+
+/* ExitInitializationMode leaves an ME FMU in Event Mode: the first event iteration */
+static void f2me_exit_init(void)
+{
+    f2_exit_init();
+    me_allocate(&F2ME_CALLS);
+    me_event_iteration(1);
+}
+
+static const Face FMI2_ME = {"fmi2", "Euler step (fmi2GetDerivatives, fmi2SetTime, "
+                             "fmi2SetContinuousStates, fmi2GetEventIndicators, "
+                             "fmi2CompletedIntegratorStep)", PLATFORM, 1, f2_load,
+                             f2_instantiate, f2_setup, f2_enter_init, f2me_exit_init,
+                             f2_set_parameter, f2_set_real, f2_get_real, me_step, f2_terminate,
+                             f2_free_instance};
+
+/* -- the FMI 3.0 Faces: co-simulation and Model Exchange -------------------------------------- */
+
+static struct {
+    void *lib;
+    fmi3Instance c;
+    int me;
+    double t0, t_stop;
+    fmi3GetVersionTYPE *GetVersion;
+    fmi3InstantiateCoSimulationTYPE *InstantiateCoSimulation;
+    fmi3InstantiateModelExchangeTYPE *InstantiateModelExchange;
+    fmi3FreeInstanceTYPE *FreeInstance;
+    fmi3EnterInitializationModeTYPE *EnterInitializationMode;
+    fmi3ExitInitializationModeTYPE *ExitInitializationMode;
+    fmi3DoStepTYPE *DoStep;
+    fmi3TerminateTYPE *Terminate;
+    fmi3SetFloat64TYPE *SetFloat64;
+    fmi3SetInt32TYPE *SetInt32;
+    fmi3SetBooleanTYPE *SetBoolean;
+    fmi3GetFloat64TYPE *GetFloat64;
+    fmi3EnterEventModeTYPE *EnterEventMode;
+    fmi3UpdateDiscreteStatesTYPE *UpdateDiscreteStates;
+    fmi3EnterContinuousTimeModeTYPE *EnterContinuousTimeMode;
+    fmi3CompletedIntegratorStepTYPE *CompletedIntegratorStep;
+    fmi3SetTimeTYPE *SetTime;
+    fmi3SetContinuousStatesTYPE *SetContinuousStates;
+    fmi3GetContinuousStateDerivativesTYPE *GetContinuousStateDerivatives;
+    fmi3GetEventIndicatorsTYPE *GetEventIndicators;
+    fmi3GetContinuousStatesTYPE *GetContinuousStates;
+    fmi3GetNumberOfContinuousStatesTYPE *GetNumberOfContinuousStates;
+    fmi3GetNumberOfEventIndicatorsTYPE *GetNumberOfEventIndicators;
+} f3;
+
+#define NEED3(name) need_in(f3.lib, "fmi3" #name, &f3.name)
+
+static void f3_load(void *lib, int values)
+{
+    f3.lib = lib;
+    NEED3(GetVersion); NEED3(FreeInstance); NEED3(EnterInitializationMode);
+    NEED3(ExitInitializationMode); NEED3(Terminate);
+    if (!f3.me) {
+        NEED3(InstantiateCoSimulation); NEED3(DoStep);
+    } else {
+        NEED3(InstantiateModelExchange); NEED3(EnterEventMode); NEED3(UpdateDiscreteStates);
+        NEED3(EnterContinuousTimeMode); NEED3(CompletedIntegratorStep); NEED3(SetTime);
+        NEED3(SetContinuousStates); NEED3(GetContinuousStateDerivatives);
+        NEED3(GetEventIndicators); NEED3(GetContinuousStates);
+        NEED3(GetNumberOfContinuousStates); NEED3(GetNumberOfEventIndicators);
+    }
+    if (values) {
+        NEED3(SetFloat64); NEED3(SetInt32); NEED3(SetBoolean); NEED3(GetFloat64);
+    }
+    const char *version = f3.GetVersion();
+    if (!version || strncmp(version, "3.", 2) != 0)
+        fail(2, "the FMU reports FMI version %s (expected 3.x)", version ? version : "NULL");
+    if (host.trace) say("host: loaded the binary (FMI %s)", version);
+}
+
+static void f3_logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category,
+                      fmi3String message)
+{
+    host.n_log_messages++;
+    fprintf(stderr, "[LOG %s %s] %s: %s\n", status_name(status), category ? category : "",
+            env ? (const char *)env : "", message ? message : "");
+    fflush(stderr);
+}
+
+static void f3_instantiate(const char *name, const char *token, const char *resources,
+                           int logging_on)
+{
+    static char instance_name[64];
+    snprintf(instance_name, sizeof instance_name, "%s", name);
+    const char *call = f3.me ? "fmi3InstantiateModelExchange" : "fmi3InstantiateCoSimulation";
+    if (f3.me)
+        f3.c = f3.InstantiateModelExchange(name, token, resources, fmi3False,
+                                           logging_on ? fmi3True : fmi3False, instance_name,
+                                           f3_logger);
+    else
+        f3.c = f3.InstantiateCoSimulation(name, token, resources, fmi3False,
+                                          logging_on ? fmi3True : fmi3False,
+                                          fmi3False /* eventModeUsed */,
+                                          fmi3False /* earlyReturnAllowed */, NULL, 0,
+                                          instance_name, f3_logger, NULL);
+    if (!f3.c) {
+        tell(call, "NULL");
+        quit(3);
+    }
+    host.live = 1;
+    if (host.trace) say("call %s: an instance", call);
+    if (f3.me) {
+        check(f3.GetNumberOfContinuousStates(f3.c, &host.nx), "fmi3GetNumberOfContinuousStates");
+        check(f3.GetNumberOfEventIndicators(f3.c, &host.nz), "fmi3GetNumberOfEventIndicators");
+        if (host.trace) say("host: %zu continuous states, %zu event indicators", host.nx, host.nz);
+    }
+}
+
+/* FMI 3.0 has no SetupExperiment: EnterInitializationMode takes the times */
+static void f3_setup(double t0, double t_stop)
+{
+    f3.t0 = t0;
+    f3.t_stop = t_stop;
+}
+
+static void f3_enter_init(void)
+{
+    check(f3.EnterInitializationMode(f3.c, fmi3False, 0.0, f3.t0, fmi3True, f3.t_stop),
+          "fmi3EnterInitializationMode");
+}
+
+static void f3_exit_init(void)
+{
+    check(f3.ExitInitializationMode(f3.c), "fmi3ExitInitializationMode");
+}
+
+static void f3_set_real(const unsigned *vr, size_t n, const double *v, const char *what)
+{
+    check(f3.SetFloat64(f3.c, vr, n, v, n), named("fmi3SetFloat64", what));
+}
+
+static void f3_set_parameter(const Param *p)
+{
+    const fmi3Int32 i = (fmi3Int32)p->integer;
+    const fmi3Boolean b = p->integer != 0;
+    if (p->type == 'r') f3_set_real(&p->vr, 1, &p->real, p->text);
+    if (p->type == 'i') check(f3.SetInt32(f3.c, &p->vr, 1, &i, 1), named("fmi3SetInt32", p->text));
+    if (p->type == 'b')
+        check(f3.SetBoolean(f3.c, &p->vr, 1, &b, 1), named("fmi3SetBoolean", p->text));
+}
+
+static void f3_get_real(const unsigned *vr, size_t n, double *v)
+{
+    check(f3.GetFloat64(f3.c, vr, n, v, n), "fmi3GetFloat64");
+}
+
+static void f3_step(double t, double h)
+{
+    fmi3Boolean event = fmi3False, stop = fmi3False, early = fmi3False;
+    fmi3Float64 last = t;
+    check(f3.DoStep(f3.c, t, h, fmi3True, &event, &stop, &early, &last), "fmi3DoStep");
+    if (stop) {
+        host.stopped = 1;
+        host.t_stopped = last;
+    }
+}
+
+static void f3_terminate(void) { check(f3.Terminate(f3.c), "fmi3Terminate"); }
+
+static void f3_free_instance(void)
+{
+    host.live = 0;
+    f3.FreeInstance(f3.c);
+    if (host.trace) say("call fmi3FreeInstance: done");
+}
+
+static const Face FMI3_CS = {"fmi3", "fmi3DoStep", PLATFORM3, 0, f3_load, f3_instantiate,
+                             f3_setup, f3_enter_init, f3_exit_init, f3_set_parameter,
+                             f3_set_real, f3_get_real, f3_step, f3_terminate,
+                             f3_free_instance};
+
+static void f3me_set_time(double t) { check(f3.SetTime(f3.c, t), "fmi3SetTime"); }
+static void f3me_set_states(const double *x)
+{
+    check(f3.SetContinuousStates(f3.c, x, host.nx), "fmi3SetContinuousStates");
+}
+static void f3me_get_states(double *x)
+{
+    check(f3.GetContinuousStates(f3.c, x, host.nx), "fmi3GetContinuousStates");
+}
+static void f3me_get_derivatives(double *dx)
+{
+    check(f3.GetContinuousStateDerivatives(f3.c, dx, host.nx),
+          "fmi3GetContinuousStateDerivatives");
+}
+static void f3me_get_indicators(double *z)
+{
+    check(f3.GetEventIndicators(f3.c, z, host.nz), "fmi3GetEventIndicators");
+}
+static void f3me_completed_step(int *enter, int *stop)
+{
+    fmi3Boolean e = fmi3False, s = fmi3False;
+    check(f3.CompletedIntegratorStep(f3.c, fmi3True, &e, &s), "fmi3CompletedIntegratorStep");
+    *enter = e;
+    *stop = s;
+}
+static void f3me_enter_event_mode(void) { check(f3.EnterEventMode(f3.c), "fmi3EnterEventMode"); }
+static void f3me_update(int *again, int *stop, int *changed, int *timed, double *t_next)
+{
+    fmi3Boolean a = fmi3False, s = fmi3False, nominals = fmi3False, c = fmi3False,
+                d = fmi3False;
+    fmi3Float64 t = 0.0;
+    check(f3.UpdateDiscreteStates(f3.c, &a, &s, &nominals, &c, &d, &t),
+          "fmi3UpdateDiscreteStates");
+    *again = a;
+    *stop = s;
+    *changed = c;
+    *timed = d;
+    *t_next = t;
+}
+static void f3me_enter_ct_mode(void)
+{
+    check(f3.EnterContinuousTimeMode(f3.c), "fmi3EnterContinuousTimeMode");
+}
+
+static const MeCalls F3ME_CALLS = {f3me_set_time, f3me_set_states, f3me_get_states,
+                                   f3me_get_derivatives, f3me_get_indicators,
+                                   f3me_completed_step, f3me_enter_event_mode, f3me_update,
+                                   f3me_enter_ct_mode};
+
+/* ExitInitializationMode leaves an ME FMU in Event Mode (FMI 3.0 fig. 39) */
+static void f3me_exit_init(void)
+{
+    f3_exit_init();
+    me_allocate(&F3ME_CALLS);
+    me_event_iteration(1);
+}
+
+static const Face FMI3_ME = {"fmi3", "Euler step (fmi3GetContinuousStateDerivatives, "
+                             "fmi3SetTime, fmi3SetContinuousStates, fmi3GetEventIndicators, "
+                             "fmi3CompletedIntegratorStep)", PLATFORM3, 0, f3_load,
+                             f3_instantiate, f3_setup, f3_enter_init, f3me_exit_init,
+                             f3_set_parameter, f3_set_real, f3_get_real, me_step, f3_terminate,
+                             f3_free_instance};
+
+
 
 /* -- a run --------------------------------------------------------------------------------- */
 
@@ -437,6 +892,8 @@ typedef struct Run {
     int logging_on;
     double t0, h;
     long n_steps;
+    double t_stop;  /* smoke: the last step is shortened to end here (0 < it <= h) */
+    int clamp_last;
     Param *params;
     int n_params;
     unsigned in_vr[2];
@@ -472,19 +929,22 @@ static void drive(const Face *face, Run *run)
 {
     char dir[PATH_SIZE], path[PATH_SIZE], resources[PATH_SIZE];
     host.face = face;
+    host.t0 = run->t0;
     if (absolute_path(run->dir, dir, sizeof dir) != 0)
         fail(4, "cannot find the folder %s: %s", run->dir, strerror(errno));
-    path_of(path, "%s" SEP "binaries" SEP "%s" SEP "%s" LIB_SUFFIX, dir, PLATFORM, run->id);
+    path_of(path, "%s" SEP "binaries" SEP "%s" SEP "%s" LIB_SUFFIX, dir, face->platform,
+            run->id);
     void *lib = lib_open(path);
     if (!lib) fail(2, "cannot load %s: %s", path, lib_error());
     face->load(lib, run->n_params > 0 || run->n_in > 0 || run->n_out > 0);
 
-    path_of(resources, "%s" SEP "resources", dir);
-    char *uri = file_uri(resources);
-    face->instantiate("c_host", run->guid, uri, run->logging_on);
+    /* FMI 2.0: a file:// URI of resources/; FMI 3.0: its path ending in a separator */
+    path_of(resources, "%s" SEP "resources%s", dir, face->resource_uri ? "" : SEP);
+    char *uri = face->resource_uri ? file_uri(resources) : NULL;
+    face->instantiate("c_host", run->guid, uri ? uri : resources, run->logging_on);
     free(uri);
     for (int k = 0; k < run->n_params; k++) face->set_parameter(&run->params[k]);
-    face->setup(run->t0, run->t0 + run->n_steps * run->h);
+    face->setup(run->t0, run->clamp_last ? run->t_stop : run->t0 + run->n_steps * run->h);
     face->enter_init();
     if (run->n_in && run->inputs_in_init) set_inputs(run, 0);
     face->exit_init();
@@ -494,20 +954,29 @@ static void drive(const Face *face, Run *run)
     const int warnings = host.n_warnings;
     host.n_steps = run->n_steps;
     outputs_at(run, 0, y);
-    for (long k = 0; k < run->n_steps; k++) {
+    long done = 0;
+    for (long k = 0; k < run->n_steps && !host.stopped; k++) {
         host.step = k + 1;
         if (run->n_in) set_inputs(run, k);
-        face->step(run->t0 + k * run->h, run->h);
-        outputs_at(run, k + 1, y);
+        const double t = run->t0 + k * run->h;
+        face->step(t, run->clamp_last && k == run->n_steps - 1 ? run->t_stop - t : run->h);
+        done = k + 1;
+        if (!host.stopped) outputs_at(run, k + 1, y);
     }
     host.step = 0;
     const double seconds = now() - start;
-    if (host.trace && host.n_warnings == warnings)
-        say("call %s x%ld: %sOK", face->step_call, run->n_steps, face->prefix);
+    if (host.trace && host.n_warnings == warnings && done)
+        say("call %s x%ld: %sOK", face->step_call, done, face->prefix);
+    if (host.stopped)
+        say("host: the FMU ended the simulation (terminateSimulation) at t = %.17g in step %ld "
+            "of %ld", host.t_stopped, done, run->n_steps);
+    if (face->step == me_step)
+        say("host: Model Exchange: %zu states, %zu event indicators, %ld events after "
+            "initialization", host.nx, host.nz, host.n_events);
     face->terminate();
     face->free_instance();
     if (run->finish) run->finish(run);
-    say("host: %ld steps in %.3f s, %d warnings, %d log messages", run->n_steps, seconds,
+    say("host: %ld steps in %.3f s, %d warnings, %d log messages", done, seconds,
         host.n_warnings, host.n_log_messages);
     if (lib_close(lib) != 0) fail(2, "unloading %s failed: %s", path, lib_error());
     say("host: unloaded cleanly");
@@ -634,9 +1103,13 @@ static double step_size(const char *text)
 static void smoke_args(Run *run, char **a)
 {
     run->t0 = number(a[0], "start time");
-    run->h = step_size(a[1]);
-    run->n_steps = integer(a[2], "number of steps");
-    if (run->n_steps < 0) fail(4, "bad number of steps %s", a[2]);
+    run->t_stop = number(a[1], "stop time");
+    run->h = step_size(a[2]);
+    if (!(run->t_stop > run->t0)) fail(4, "bad stop time %s (not after the start time)", a[1]);
+    /* the grid t0 + k h; a last step shorter than 1e-9 h is merged into the one before */
+    run->n_steps = (long)ceil((run->t_stop - run->t0) / run->h - 1e-9);
+    if (run->n_steps < 1) run->n_steps = 1;
+    run->clamp_last = 1;
 }
 
 static void csv_args(Run *run, char **a)
@@ -676,14 +1149,42 @@ static const struct {
     void (*args)(Run *run, char **args);
     const char *usage;
 } MODES[] = {
-    {"smoke", 3, 1, 0, smoke_args, "<start_time> <step> <n_steps>"},
+    {"smoke", 3, 1, 0, smoke_args, "<start_time> <stop_time> <step>"},
     {"csv", 5, 0, 1, csv_args, "<input.csv> <output.csv> <step> <input_vr> <output_vrs>"},
     {"record", 6, 0, 1, record_args,
      "<record.csv> <scale> <step> <vr_input> <vr_input_slope> <output_vrs>"},
 };
 
+/* --face=..., --nx=N, --nz=N taken out of argv (the rest keeps its order) */
+static const Face *options(int *argc, char **argv)
+{
+    const Face *face = &FMI2_CS;
+    int out = 1;
+    for (int k = 1; k < *argc; k++) {
+        const char *a = argv[k];
+        if (strncmp(a, "--face=", 7) == 0) {
+            if (!strcmp(a + 7, "fmi2cs")) face = &FMI2_CS;
+            else if (!strcmp(a + 7, "fmi2me")) face = &FMI2_ME;
+            else if (!strcmp(a + 7, "fmi3cs")) face = &FMI3_CS;
+            else if (!strcmp(a + 7, "fmi3me")) face = &FMI3_ME;
+            else fail(4, "bad %s (expected fmi2cs, fmi2me, fmi3cs or fmi3me)", a);
+        } else if (strncmp(a, "--nx=", 5) == 0 || strncmp(a, "--nz=", 5) == 0) {
+            const long n = integer(a + 5, "count");
+            if (n < 0) fail(4, "bad %s", a);
+            *(a[3] == 'x' ? &host.nx : &host.nz) = (size_t)n;
+        } else {
+            argv[out++] = argv[k];
+        }
+    }
+    *argc = out;
+    f2.type = face == &FMI2_ME ? fmi2ModelExchange : fmi2CoSimulation;
+    f3.me = face == &FMI3_ME;
+    return face;
+}
+
 int main(int argc, char **argv)
 {
+    const Face *face = options(&argc, argv);
     const size_t n_modes = sizeof MODES / sizeof *MODES;
     size_t m = 0;
     while (m < n_modes && !(argc > 1 && strcmp(argv[1], MODES[m].name) == 0)) m++;
@@ -708,7 +1209,7 @@ int main(int argc, char **argv)
     run.params = xcalloc((size_t)run.n_params, sizeof *run.params);
     for (int k = 0; k < run.n_params; k++)
         parameter(argv[5 + MODES[m].n_args + k], &run.params[k]);
-    drive(&FMI2_CS, &run);
+    drive(face, &run);
     free(run.params);
     free(run.out_vr);
     free(run.u);
