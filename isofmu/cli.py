@@ -5,7 +5,9 @@ Every command maps its failures to one exit code in ``_carry_out``: 2 for bad in
 ``--fmu`` that cannot be loaded here, a ``--run`` host that is not installed) or an unwritable
 output folder, 3 when an FMU fails or cannot be built (also: dist/ is not writable and its FMU
 is missing or stale), 1 for a failed expectation (``--check``), 130 when interrupted (Ctrl-C:
-nothing is published). Each failure is one line on stderr.
+nothing is published). Each failure is one line on stderr. ``isofmu check`` has its own: 0 no
+check failed, 1 a check failed (``--strict``: or was skipped), 2 bad arguments or a checker
+that could not run (isofmu.interop.check.exit_code).
 """
 
 import argparse
