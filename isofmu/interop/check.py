@@ -365,9 +365,10 @@ def _binary_problem(fmu, identifier, folder):
 
 
 def _smoke(kind, fmu, opts):
-    name = {"CS": "co-simulation", "ME": "Model Exchange"}[kind]
+    name, tag = {"CS": ("co-simulation", "CoSimulation"),
+                 "ME": ("Model Exchange", "ModelExchange")}[kind]
     if kind not in fmu.identifiers:
-        return NOT_APPLICABLE, f"not a {name} FMU (no {'CoSimulation' if kind == 'CS' else 'ModelExchange'} element)"
+        return NOT_APPLICABLE, f"not a {name} FMU (no {tag} element)"
     if not sys.platform.startswith("linux"):
         return SKIPPED, "the smoke run runs on Linux only"
     identifier = fmu.identifiers[kind]
@@ -407,8 +408,11 @@ def _smoke(kind, fmu, opts):
     except RuntimeError as err:
         return ERROR, str(err)
     with tempfile.TemporaryDirectory(prefix="isofmu-smoke-") as unzipped:
-        with zipfile.ZipFile(fmu.path) as z:
-            z.extractall(unzipped)  # zipfile keeps every member below the folder
+        try:
+            with zipfile.ZipFile(fmu.path) as z:
+                z.extractall(unzipped)  # zipfile keeps every member below the folder
+        except (zipfile.BadZipFile, OSError, EOFError, NotImplementedError) as err:
+            return FAILED, f"cannot unzip it ({err})"
         binary = Path(unzipped) / "binaries" / folder / f"{identifier}.so"
         binary.chmod(binary.stat().st_mode | 0o700)
         try:
