@@ -435,6 +435,29 @@ def test_a_broken_variant_fails_with_exit_code_1_and_says_why(name, variant_resu
         assert results["fmpy validate"].status == "passed"
 
 
+def test_model_exchange_and_fmi3_faults_fail(tmp_path):
+    """Before: ME was never run (an ME-only FMU passed with its smoke run skipped) and an FMI
+    3.0 FMU's smoke run was skipped. Now: derivatives failing after t = 1.25 s fail the ME
+    smoke run in Euler step 14 of 20 (0.1 s steps: step k reads them at t = 0.1 (k - 1), first
+    past 1.25 s at k = 14); a wrong instantiationToken fails the FMI 3.0 instantiation."""
+    late = {v: tiny_fmu.build(tmp_path / f"Late{v}.fmu", v, ("ME",), name=f"Late{v}",
+                              fail_after=1.25) for v in (2, 3)}
+    token = tiny_fmu.build(tmp_path / "Token3.fmu", 3, name="Token3",
+                           token="{00000000-0000-0000-0000-000000000000}")
+    checks = ["C smoke run CS", "C smoke run ME"]
+    for v, fmu in late.items():
+        results = {r.check: r for r in chk.check(fmu, checks=checks)}
+        derivatives = "fmi2GetDerivatives" if v == 2 else "fmi3GetContinuousStateDerivatives"
+        assert results["C smoke run CS"].status == "n/a"
+        assert results["C smoke run ME"].status == "failed"
+        assert results["C smoke run ME"].detail == \
+            f"exit code 3: {derivatives} (step 14 of 20): fmi{v}Error", results
+        assert chk.exit_code({fmu: list(results.values())}) == 1
+    results = {r.check: r for r in chk.check(token, checks=checks)}
+    assert results["C smoke run CS"].detail == "exit code 3: fmi3InstantiateCoSimulation: NULL"
+    assert results["C smoke run ME"].detail == "exit code 3: fmi3InstantiateModelExchange: NULL"
+
+
 def test_ci_annotations(variants, env):
     """GitHub's workflow commands, one per failed check, with --annotations or GITHUB_ACTIONS;
     not otherwise."""

@@ -100,6 +100,9 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n
     if (nx != 1) return ERR; ((M *)c)->x = x[0]; return OK;
 }
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
+#ifdef FAIL_AFTER
+    if (((M *)c)->time > FAIL_AFTER) return ERR;
+#endif
     if (nx != 1) return ERR; return get(c, 2, &dx[0]) ? OK : ERR;
 }
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
@@ -170,6 +173,9 @@ fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t
     if (nx != 1) return ERR; ((M *)c)->x = x[0]; return OK;
 }
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], size_t nx) {
+#ifdef FAIL_AFTER
+    if (((M *)c)->time > FAIL_AFTER) return ERR;
+#endif
     if (nx != 1) return ERR; return get(c, 2, &dx[0]) ? OK : ERR;
 }
 fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 z[], size_t nz) {
@@ -254,8 +260,11 @@ def stubs(header, version, provided):
     return "\n".join(out) + "\n"
 
 
-def build(dest, version, interfaces=("CS", "ME"), name="Tiny"):
-    """The tiny FMU (FMI ``version`` 2 or 3, with ``interfaces``) as ``dest``; returns it."""
+def build(dest, version, interfaces=("CS", "ME"), name="Tiny", fail_after=None, token=TOKEN):
+    """The tiny FMU (FMI ``version`` 2 or 3, with ``interfaces``) as ``dest``; returns it.
+    Broken ones: ``fail_after`` (s): its derivatives return an error after that time (ME);
+    ``token``: the GUID/instantiationToken its model description says (the binary's is
+    TOKEN)."""
     import fmpy
     headers = Path(fmpy.__file__).parent / "c-code"
     dest = Path(dest)
@@ -269,12 +278,13 @@ def build(dest, version, interfaces=("CS", "ME"), name="Tiny"):
     library = work / f"{name}.so"
     subprocess.run(["gcc", "-std=c99", "-O1", "-Wall", "-shared", "-fPIC",
                     f"-DFMI_VERSION={version}", f"-I{headers}", "-o", str(library),
+                    *([f"-DFAIL_AFTER={fail_after!r}"] if fail_after is not None else []),
                     str(work / "model.c"), "-lm"], check=True, capture_output=True, text=True)
     tags = {"CS": "CoSimulation", "ME": "ModelExchange"}
     extra = {"CS": ' canHandleVariableCommunicationStepSize="true"', "ME": ""}
     elements = "\n  ".join(f'<{tags[k]} modelIdentifier="{name}"{extra[k]}/>'
                            for k in ("ME", "CS") if k in interfaces)
-    md = (MD2 if version == 2 else MD3).format(name=name, token=TOKEN, interfaces=elements,
+    md = (MD2 if version == 2 else MD3).format(name=name, token=token, interfaces=elements,
                                               stop=STOP, step=STEP)
     platform = "linux64" if version == 2 else "x86_64-linux"
     with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as z:
