@@ -35,11 +35,13 @@
  * messages "[LOG <status> <category>] <instance>: <message>" and one line "host: ..." for each
  * problem (in the trace, a call's status is its "call" line instead).
  *
- * Exit codes: 0 every call returned fmi2OK; 1 a call returned fmi2Warning (the run goes on);
+ * Exit codes: 0 every call returned OK; 1 a call returned a Warning (the run goes on);
  * 2 the binary cannot be loaded or unloaded, lacks a function or reports another FMI version or
- * types platform; 3 a call returned fmi2Discard/Error/Fatal/Pending or fmi2Instantiate returned
- * NULL (the run stops; the instance is freed unless the status was fmi2Fatal); 4 usage or I/O
- * error.
+ * types platform; 3 a call returned Discard/Error/Fatal/Pending (fmi2Discard from fmi2DoStep
+ * with fmi2Terminated true is the FMU ending the run: not an error), an instantiate function
+ * returned NULL, or a Model Exchange FMU broke the event rules (an event iteration that does
+ * not end, a nextEventTime not after the current time) (the run stops; the instance is freed
+ * unless the status was Fatal); 4 usage or I/O error.
  *
  * A pythonfmu FMU's binary embeds CPython without linking libpython: run this host with
  * LD_PRELOAD=<libpython3.x.so.1.0> and PYTHONHOME=<that Python's prefix> for it.
