@@ -458,6 +458,27 @@ def test_model_exchange_and_fmi3_faults_fail(tmp_path):
     assert results["C smoke run ME"].detail == "exit code 3: fmi3InstantiateModelExchange: NULL"
 
 
+def test_model_exchange_time_events_and_an_endless_event_iteration(tmp_path):
+    """The ME face steps exactly to each time event (the FMU fails if one is missed): time
+    events at 0.55 and 1.55 s and the state event where x falls through 1/2 (Euler, cut at
+    0.55 s: x(0.6) = 0.9^5 0.95^2 = 0.533, x(0.7) = 0.480) are 3 events in 2 s; an FMU that
+    always asks for another event iteration fails with the host's own message."""
+    for v in (2, 3):
+        timed = tiny_fmu.build(tmp_path / f"Timed{v}.fmu", v, ("ME",), name=f"Timed{v}",
+                               defines=["TIME_EVENTS"])
+        (result,) = chk.check(timed, checks=["C smoke run ME"])
+        assert result.status == "passed", result
+        assert "explicit Euler 20 steps" in result.detail
+        assert "3 events after initialization" in result.detail, result.detail
+        endless = tiny_fmu.build(tmp_path / f"Endless{v}.fmu", v, ("ME",), name=f"Endless{v}",
+                                 defines=["ENDLESS_EVENTS"])
+        (result,) = chk.check(endless, checks=["C smoke run ME"])
+        call = "fmi2NewDiscreteStates" if v == 2 else "fmi3UpdateDiscreteStates"
+        assert result.status == "failed"
+        assert result.detail == ("exit code 3: host: the event iteration at t = 0 did not end "
+                                 f"after 1000 calls of {call}"), result.detail
+
+
 def test_ci_annotations(variants, env):
     """GitHub's workflow commands, one per failed check, with --annotations or GITHUB_ACTIONS;
     not otherwise."""

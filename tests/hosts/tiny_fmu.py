@@ -30,7 +30,22 @@ typedef fmi2Status Status;
 typedef fmi3Status Status;
 #endif
 
-typedef struct { double time, x, k; int me; } M;
+typedef struct { double time, x, k, next; int me; } M;
+
+/* the event iteration (TIME_EVENTS: time events at 0.55, 1.55, ...; the FMU fails if the host
+ * missed one; ENDLESS_EVENTS: it always asks for another iteration): 0 or an error */
+static int update(M *m, int *again, int *timed, double *next) {
+    *again = 0; *timed = 0; *next = 0;
+#ifdef TIME_EVENTS
+    if (m->time > m->next + 1e-12) return 1;
+    if (fabs(m->time - m->next) <= 1e-12) m->next += 1.0;
+    *timed = 1; *next = m->next;
+#endif
+#ifdef ENDLESS_EVENTS
+    *again = 1;
+#endif
+    (void)m; return 0;
+}
 
 static int get(const M *m, unsigned vr, double *v) {
     switch (vr) {
@@ -50,7 +65,7 @@ static int set(M *m, unsigned vr, double v) {
 static M *create(const char *token, int me) {
     if (!token || strcmp(token, TOKEN) != 0) return NULL;
     M *m = calloc(1, sizeof *m);
-    if (m) { m->x = 1.0; m->k = 1.0; m->me = me; }
+    if (m) { m->x = 1.0; m->k = 1.0; m->me = me; m->next = 0.55; }
     return m;
 }
 
@@ -88,7 +103,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean np) {
 }
 fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return OK; }
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e) {
-    (void)c; memset(e, 0, sizeof *e); return OK;
+    int again, timed; double next;
+    memset(e, 0, sizeof *e);
+    if (update(c, &again, &timed, &next)) return ERR;
+    e->newDiscreteStatesNeeded = again; e->nextEventTimeDefined = timed; e->nextEventTime = next;
+    return OK;
 }
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return OK; }
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean np, fmi2Boolean *enter,
@@ -161,7 +180,10 @@ fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t 
 }
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *again, fmi3Boolean *term,
         fmi3Boolean *nominals, fmi3Boolean *values, fmi3Boolean *timed, fmi3Float64 *next) {
-    (void)c; *again = *term = *nominals = *values = *timed = fmi3False; *next = 0; return OK;
+    int a, t;
+    *term = *nominals = *values = fmi3False;
+    if (update(c, &a, &t, next)) return ERR;
+    *again = a; *timed = t; return OK;
 }
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) { (void)c; return OK; }
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean np, fmi3Boolean *enter,
@@ -260,11 +282,12 @@ def stubs(header, version, provided):
     return "\n".join(out) + "\n"
 
 
-def build(dest, version, interfaces=("CS", "ME"), name="Tiny", fail_after=None, token=TOKEN):
+def build(dest, version, interfaces=("CS", "ME"), name="Tiny", fail_after=None, token=TOKEN,
+          defines=()):
     """The tiny FMU (FMI ``version`` 2 or 3, with ``interfaces``) as ``dest``; returns it.
     Broken ones: ``fail_after`` (s): its derivatives return an error after that time (ME);
     ``token``: the GUID/instantiationToken its model description says (the binary's is
-    TOKEN)."""
+    TOKEN); ``defines``: TIME_EVENTS or ENDLESS_EVENTS (MODEL_C's update)."""
     import fmpy
     headers = Path(fmpy.__file__).parent / "c-code"
     dest = Path(dest)
@@ -279,6 +302,7 @@ def build(dest, version, interfaces=("CS", "ME"), name="Tiny", fail_after=None, 
     subprocess.run(["gcc", "-std=c99", "-O1", "-Wall", "-shared", "-fPIC",
                     f"-DFMI_VERSION={version}", f"-I{headers}", "-o", str(library),
                     *([f"-DFAIL_AFTER={fail_after!r}"] if fail_after is not None else []),
+                    *(f"-D{d}" for d in defines),
                     str(work / "model.c"), "-lm"], check=True, capture_output=True, text=True)
     tags = {"CS": "CoSimulation", "ME": "ModelExchange"}
     extra = {"CS": ' canHandleVariableCommunicationStepSize="true"', "ME": ""}
