@@ -239,7 +239,7 @@ def _study(scenario, args):
 def _report(args):
     """``isofmu report RESULTS_DIR``: report.html again from a run's summary.json and figures."""
     import json
-    from .results.output import ForeignFiles
+    from .results.output import Busy, ForeignFiles
     from .results.report import REPORT, regenerate
     folder = Path(args.results)
     summary = folder / "summary.json"
@@ -258,6 +258,8 @@ def _report(args):
         path = regenerate(folder)
     except ForeignFiles as err:
         return _error(f"report: {folder}: {err.strerror}")
+    except Busy as err:
+        return _error(f"report: {err}")
     except OSError as err:
         return _error(f"report: {folder / REPORT}: cannot write it ({err.strerror or err})")
     except (KeyError, TypeError, ValueError) as err:

@@ -34,7 +34,7 @@ from ..fmu import kernel, model as fmu_model
 from ..fmu import structure_interface as interface
 from ..packaging.fmus import STRUCTURE
 from ..packaging.fmufile import interface_problem, model_description
-from ..results.output import write_csv, write_text
+from ..results.output import lock, write_csv, write_text
 from ..results.stats import peak
 
 FMI_VERSION = "2.0"
@@ -366,21 +366,26 @@ def export(dest, fmu=None, tool=TOOL, version=__version__, platform=PLATFORM, re
     model = root.find("CoSimulation").get("modelIdentifier")  # the folder and file names
     final = model_dir(dest, tool, version, platform, model)
     final.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{model}.", dir=final.parent))
+    held = lock(final.parent)  # where the model folder is staged and replaced (issue 20)
     try:
-        shutil.copyfile(fmu, stage / f"{model}.fmu")
-        write_table(stage / f"{model}_in.csv", time, {INPUT: accel})
-        write_table(stage / f"{model}_ref.csv", time, ref)
-        write_opt(stage / f"{model}_ref.opt", start, stop, step)
-        pga = max(abs(a) for a in accel)
-        write_text(stage / "README.md",
-                   _readme(root, stage / f"{model}.fmu", params, start, stop, step,
-                           Path(record), len(full_time), full_time[-1], peaks, pga, tool,
-                           version, platform, model))
-        _put_in_place_validated(stage, final)
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
+        stage = Path(tempfile.mkdtemp(prefix=f".{model}.", dir=final.parent))
+        try:
+            shutil.copyfile(fmu, stage / f"{model}.fmu")
+            write_table(stage / f"{model}_in.csv", time, {INPUT: accel})
+            write_table(stage / f"{model}_ref.csv", time, ref)
+            write_opt(stage / f"{model}_ref.opt", start, stop, step)
+            pga = max(abs(a) for a in accel)
+            write_text(stage / "README.md",
+                       _readme(root, stage / f"{model}.fmu", params, start, stop, step,
+                               Path(record), len(full_time), full_time[-1], peaks, pga, tool,
+                               version, platform, model))
+            _put_in_place_validated(stage, final)
+        except BaseException:
+            shutil.rmtree(stage, ignore_errors=True)
+            raise
+    finally:
+        if held is not None:
+            held.close()
     return Export(final, sorted(p.name for p in final.iterdir()), stop, step, peaks)
 
 

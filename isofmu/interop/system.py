@@ -45,7 +45,7 @@ from .. import __version__, paths
 from ..fmu import structure_interface as interface
 from ..packaging.fmufile import model_description
 from ..packaging.model_description import value_text
-from ..results.output import atomic
+from ..results.output import atomic, lock
 
 SSP_NAME = "isolated_building.ssp"
 SSD_NAME = "SystemStructure.ssd"
@@ -188,7 +188,6 @@ def write_ssp(directory, source_fmu=None, structure_fmu=None, scale=None):
     source_fmu = Path(source_fmu) if source_fmu else ensure_built(fmus.SOURCE)
     structure_fmu = Path(structure_fmu) if structure_fmu else ensure_built(fmus.STRUCTURE)
     directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
     ssd = system_structure(source_fmu, structure_fmu, scale)
 
     def write(tmp):
@@ -196,7 +195,12 @@ def write_ssp(directory, source_fmu=None, structure_fmu=None, scale=None):
             z.writestr(SSD_NAME, ssd)
             z.write(source_fmu, f"resources/{SOURCE_FMU}")
             z.write(structure_fmu, f"resources/{STRUCTURE_FMU}")
-    return atomic(directory / SSP_NAME, write)
+    held = lock(directory, f"--out {directory}")  # the folder's lock, as every command's
+    try:
+        return atomic(directory / SSP_NAME, write)
+    finally:
+        if held is not None:
+            held.close()
 
 
 def read_ssd(ssp):

@@ -71,6 +71,10 @@ def strict_json(value):
 #: The marker file of a folder this tool wrote: {"written_by": "isofmu", "files": [...]}, the
 #: files it published there. Only files a marker lists are ever replaced or deleted.
 MARKER = ".isofmu-results"
+#: the lock file inside a folder an isofmu command is writing into (fcntl.flock; removed when the
+#: command ends). Every command that writes a folder takes it: a run, a sweep, a suite, report,
+#: system, export-crosscheck (issue 20: a run into a running suite's folder replaced it).
+LOCK = ".isofmu-lock"
 #: a staging or trash folder of a process still running is left alone until it is this old
 STALE_AFTER_S = 600.0
 
@@ -157,7 +161,8 @@ def _discard(folder, out_dir):
     for p in list(folder.iterdir()):
         if p.name == MARKER:
             continue
-        if marker["staging"] or p.name in marker["files"] or p.name.endswith(".part"):
+        if marker["staging"] or p.name in marker["files"] or p.name.endswith(".part") or \
+                p.name == LOCK:  # the lock's second link (``_swap``), or a killed command's
             _remove(p)
         elif out_dir.is_dir():
             _move_new(p, out_dir / p.name)
@@ -203,7 +208,7 @@ def foreign_entries(out_dir, keep=()):
     ours = set(marker["files"]) if marker else set()
     return {p.name for p in out_dir.iterdir()
             if not (p.name.startswith(".") and p.name.endswith(".part"))} \
-        - ours - set(keep) - {MARKER}
+        - ours - set(keep) - {MARKER, LOCK}
 
 
 def refuse_foreign(out_dir, names, keep=()):
@@ -269,6 +274,9 @@ class Staging:
         trash.rmdir()  # a unique name for the old folder
         if _marker(self.out_dir) is None:  # new, or only working files: the trash needs one
             _write_marker(self.out_dir, [])
+        held = self.out_dir / LOCK
+        if held.exists():  # the new folder holds the lock file from its first instant
+            os.link(held, self.path / LOCK)
         os.rename(self.out_dir, trash)
         try:
             os.rename(self.path, self.out_dir)
@@ -293,34 +301,75 @@ class Staging:
             _discard(self.path, self.out_dir)
 
 
-#: held (fcntl.flock) by the command writing into a results folder
-LOCK = ".isofmu-sweep.lock"
-
-
 class Busy(RuntimeError):
     """Another isofmu command holds the lock of the results folder (one line)."""
 
 
-def lock(out_dir):
-    """An exclusive lock on out_dir (fcntl.flock of its LOCK file, released when the returned
-    file is closed, or None where there is no flock); a second command into the same folder is
-    refused with one line (Busy: bad input, exit code 2)."""
+class Lock:
+    """The held lock of a folder (``lock``); ``close`` releases it: the lock file is removed
+    first (while still locked, so a command waiting on it retries on the new file), and the
+    folder too if ``lock`` made it and it is left empty."""
+
+    def __init__(self, file, path, made):
+        self.file, self.path, self.made = file, path, made
+
+    def close(self):
+        if self.file is None:
+            return
+        try:
+            self.path.unlink(missing_ok=True)
+            if self.made:
+                try:
+                    self.path.parent.rmdir()  # only if empty: nothing was published there
+                except OSError:
+                    pass
+        finally:
+            self.file.close()
+            self.file = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def lock(folder, name=None):
+    """An exclusive lock on ``folder`` (made if missing) for one command writing into it:
+    fcntl.flock of its LOCK file, a ``Lock`` to close (None where there is no flock: Windows). A
+    second command into the same folder is refused with one line (Busy: bad input, exit 2);
+    ``name`` is how the message names the folder (default: the path)."""
+    folder = Path(folder)
     try:
         import fcntl
     except ImportError:  # no flock (Windows): no lock
         return None
-    f = open(Path(out_dir) / LOCK, "a+", encoding="utf-8")
-    try:
-        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        f.seek(0)
-        holder = f.read().strip()
+    made = not os.path.isdir(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / LOCK
+    for _ in range(100):  # a holder removes the file as it releases it: retry on the new one
+        f = open(path, "a+", encoding="utf-8")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.seek(0)
+            holder = f.read().strip()
+            f.close()
+            raise Busy(f"{name or folder}: another isofmu command is writing into it"
+                       + (f" (pid {holder})" if holder.isdigit() else "") +
+                       "; wait for it or choose another folder") from None
+        try:
+            same = os.path.samestat(os.fstat(f.fileno()), os.stat(path))
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
         f.close()
-        raise Busy(f"--out {out_dir}: another isofmu sweep is writing into it"
-                            + (f" (pid {holder})" if holder else "") +
-                            "; wait for it or choose another folder") from None
+    else:
+        raise Busy(f"{name or folder}: its lock file {LOCK} keeps changing; another isofmu "
+                   "command is writing into it")
     f.seek(0)
     f.truncate()
     f.write(f"{os.getpid()}\n")
     f.flush()
-    return f
+    return Lock(f, path, made)

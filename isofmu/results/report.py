@@ -61,12 +61,17 @@ def write(folder, summary=None):
 
 def regenerate(folder):
     """``isofmu report RESULTS_DIR``: report.html again from a results folder (its summary.json
-    and figures), listed among the folder's files; a report.html there that isofmu did not write
-    is refused (output.ForeignFiles)."""
+    and figures), listed among the folder's files, under the folder's lock (output.Busy); a
+    report.html there that isofmu did not write is refused (output.ForeignFiles)."""
     folder = Path(folder)
-    output.refuse_foreign(folder, [REPORT])
-    path = write(folder)
-    output.adopt(folder, REPORT)
+    lock = output.lock(folder)  # not while a run publishes there (issue 20)
+    try:
+        output.refuse_foreign(folder, [REPORT])
+        path = write(folder)
+        output.adopt(folder, REPORT)
+    finally:
+        if lock is not None:
+            lock.close()
     return path
 
 

@@ -3,7 +3,8 @@
 A scenario asks for one study (``study_of``): a time history under its ground motion, a
 frequency response, a sweep over a parameter grid, a record suite; each is a
 ``protocol.Study``. ``run`` does what they share the same way for all of them: the results
-folder checked for the user's files, locked where a study computes into it, staged and
+folder checked for the user's files, locked while the study computes and publishes (every
+study: a run into a running suite's folder replaced it, issue 20), staged and
 published only when complete (``isofmu.results.output.Staging``), summary.json, report.html
 where the study has one, resuming a study of many runs whose results are already published.
 """
@@ -37,10 +38,8 @@ def run(scenario, fmu, out_dir, options=None):
     names = study.names()
     if names is not None:
         output.refuse_foreign(out_dir, names, keep=study.KEEP)
-    lock = None
-    if study.LOCKS:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        lock = output.lock(out_dir)
+    output.clean_stale(out_dir)  # a killed run's old results come back before the lock's mkdir
+    lock = output.lock(out_dir, f"--out {out_dir}")
     try:
         done = study.completed(out_dir) if study.options.resume else None
         if done is not None:

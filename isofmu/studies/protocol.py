@@ -33,8 +33,6 @@ class Study:
     KEEP = ()
     #: whether the results folder gets report.html
     REPORT = False
-    #: whether the study holds the results folder's lock while it computes
-    LOCKS = False
 
     def names(self):
         """The files the study will publish, if known before it runs (checked first against
@@ -141,20 +139,17 @@ class CaseStudy(Study):
 
 
 class ManyRuns(Study):
-    """A study of many runs on the executor (isofmu.engine.executor): a sweep, a suite. It holds
-    the folder's lock while it computes; every finished run goes into its partial log at once
-    (``PARTIAL``, kept across the staging swap with the lock) and ``--resume`` skips them; its
-    results are ``FILES``, the table first. The subclass plans ``points``, ``motions``,
-    ``engine`` and the fingerprint ``fp`` and gives the log's ``header`` and ``UNIT`` (a point,
-    a run), whose count a published summary holds under ``COUNT``."""
+    """A study of many runs on the executor (isofmu.engine.executor): a sweep, a suite. Every
+    finished run goes into its partial log at once (``PARTIAL``, kept across the staging swap)
+    and ``--resume`` skips them; its results are ``FILES``, the table first. The subclass plans
+    ``points``, ``motions``, ``engine`` and the fingerprint ``fp`` and gives the log's ``header``
+    and ``UNIT`` (a point, a run), whose count a published summary holds under ``COUNT``."""
 
-    LOCKS = True
     PARTIAL = FILES = UNIT = COUNT = None
 
     @property
     def KEEP(self):
-        from ..results.output import LOCK
-        return (self.PARTIAL, LOCK)
+        return (self.PARTIAL,)
 
     def names(self):
         return self.FILES

@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from helpers import ELCENTRO_SCENARIO, ROOT
+from helpers import elcentro_run  # noqa: F401 (the fixture)
 from helpers import coarse_sweep as coarse
 from isofmu import cli
 from isofmu.results import output
@@ -148,3 +149,79 @@ def test_kill_9_leaves_nothing_after_the_next_run(tmp_path, script):
     assert leftovers(out) == []
     assert {p.name for p in out.iterdir()} == {"summary.json", output.MARKER}
     assert (out / "summary.json").read_text() == "next\n"
+
+
+# -- one lock for every command that writes a folder (issue 20) -------------------------------
+
+def test_a_run_into_a_running_sweeps_folder_is_refused(tmp_path, fmu_path, capsys):
+    """Before: ``isofmu run`` into the --out of a running sweep (or suite) replaced the folder
+    and deleted its partial log; the sweep went on, exited 0 and printed "results in OUT/", with
+    none of its files there. Now the run is refused in one line (exit 2) and the sweep ends with
+    all its rows and no lock file left."""
+    from helpers import GOOD_SCENARIO, write_scenario
+    from isofmu.studies import sweep as sweep_module
+    import time
+    path = coarse(tmp_path, count=40)
+    out = tmp_path / "o"
+    first = subprocess.Popen([sys.executable, "-m", "isofmu", "sweep", str(path), "--workers",
+                              "1", "--quiet", "--out", str(out), "--fmu", str(fmu_path)],
+                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                             text=True)
+    partial = out / sweep_module.PARTIAL
+    deadline = time.time() + 60
+    while time.time() < deadline and not (
+            partial.exists() and len(partial.read_text().splitlines()) >= 3):
+        time.sleep(0.05)
+    assert first.poll() is None, "the sweep ended too early for the test"
+    capsys.readouterr()
+    run = write_scenario(tmp_path, GOOD_SCENARIO.replace("records/", f"{ROOT}/records/"))
+    assert cli.main(["run", str(run), "--quiet", "--out", str(out), "--fmu",
+                     str(fmu_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert f"--out {out}: another isofmu command is writing into it (pid {first.pid})" in err
+    assert partial.exists()
+    assert first.wait(timeout=180) == 0, first.stderr.read()
+    rows = (out / "sweep.csv").read_text().splitlines()[1:]
+    assert [int(r.split(",")[0]) for r in rows] == list(range(40))
+    assert not partial.exists() and not (out / output.LOCK).exists()
+
+
+def test_every_command_writing_a_folder_takes_its_lock(tmp_path, fmu_path, elcentro_run,
+                                                       capsys):
+    """Before: only sweeps and suites took the folder's lock; a run, ``report``, ``system`` and
+    ``export-crosscheck`` wrote into a folder another command held. Each is refused now in one
+    line with exit 2 and the folder as it was; the lock released, each writes."""
+    import shutil
+    results = tmp_path / "results"
+    shutil.copytree(elcentro_run[0], results)
+    before = contents(results)
+    calls = {"run": ["run", str(ELCENTRO_SCENARIO), "--quiet", "--out", str(results), "--fmu",
+                     str(fmu_path)],
+             "report": ["report", str(results)],
+             "system": ["system", "--out", str(tmp_path / "ssp")],
+             "export-crosscheck": ["export-crosscheck", str(tmp_path / "xc"), "--fmu",
+                                   str(fmu_path), "--stop-time", "1"]}
+    from isofmu.interop.crosscheck import TOOL, model_dir, PLATFORM
+    from isofmu import __version__
+    held_folders = {"run": results, "report": results, "system": tmp_path / "ssp",
+                    "export-crosscheck": model_dir(tmp_path / "xc", TOOL, __version__, PLATFORM,
+                                                   "IsolatedStructureEquipment").parent}
+    for command, argv in calls.items():
+        held = output.lock(held_folders[command])
+        try:
+            capsys.readouterr()
+            assert cli.main(argv) == 2, command
+            err = capsys.readouterr().err
+            assert err.count("\n") == 1, (command, err)
+            assert (f"another isofmu command is writing into it (pid {os.getpid()}); wait for "
+                    "it or choose another folder") in err, (command, err)
+            assert {k: v for k, v in contents(results).items() if k != output.LOCK} == before
+        finally:
+            held.close()
+        assert contents(results) == before
+    assert not (tmp_path / "ssp" / "isolated_building.ssp").exists()
+    for command in ("report", "system"):
+        assert cli.main(calls[command]) == 0, command
+        assert not (held_folders[command] / output.LOCK).exists()
+    assert (tmp_path / "ssp" / "isolated_building.ssp").is_file()

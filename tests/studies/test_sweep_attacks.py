@@ -248,7 +248,7 @@ def test_a_second_sweep_into_the_same_folder_is_refused(tmp_path, fmu_path, caps
     capsys.readouterr()
     assert sweep(path, "--workers", 1, "--quiet", "--out", out, "--fmu", fmu_path) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "another isofmu sweep is writing into it" in err, err
+    assert err.count("\n") == 1 and "another isofmu command is writing into it (pid " in err, err
     assert first.wait(timeout=120) == 0, first.stderr.read()
     assert [int(r[0]) for r in rows_of(out)] == list(range(40))
 
