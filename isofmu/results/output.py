@@ -16,6 +16,7 @@ import re
 import shutil
 import tempfile
 import time
+import unicodedata
 from pathlib import Path
 
 
@@ -48,8 +49,9 @@ def write_csv(path, columns, names, encoding="utf-8", newline=None):
 def file_name(text):
     """``text`` made safe as a file name (case and output names become file names). Letters
     and digits of any script stay (two non-ASCII names must not both become 'case'); a name
-    with none gets a suffix from its hash, so distinct names stay distinct files."""
-    name = re.sub(r"[^\w.-]+", "_", text).strip("_")
+    with none gets a suffix from its hash, so distinct names stay distinct files. NFC first: a
+    decomposed "e" + U+0301 is the letter "é" (macOS stores names decomposed), not "e_"."""
+    name = re.sub(r"[^\w.-]+", "_", unicodedata.normalize("NFC", text)).strip("_")
     if name.strip("._-"):
         return name
     return f"case_{hashlib.sha1(text.encode('utf-8', 'surrogatepass')).hexdigest()[:8]}"

@@ -3,6 +3,7 @@ scenario's ground motion; one CSV per case, the peaks in summary.json, the figur
 (``isofmu.results.figures``), and the terminal table of peaks."""
 
 import sys
+import unicodedata
 
 import numpy as np
 
@@ -39,12 +40,22 @@ def csv_stems(scenario, case):
 
 def check(scenario):
     """Refuse, before anything runs, cases whose names give the same CSV file name (also
-    through the spectra files: a case "spectra_x" and a case "x")."""
+    through the spectra files: a case "spectra_x" and a case "x"), or names that differ only in
+    letter case or Unicode normalisation ("Case.csv", "case.csv"): one file on the
+    case-insensitive file systems of macOS and Windows (issue 20)."""
     names = [stem for c in scenario.cases for stem in csv_stems(scenario, c)]
     if len(set(names)) < len(names):
         clash = next(n for n in names if names.count(n) > 1)
         raise ScenarioError(f"{scenario.path}: [[case]] names map to the same file name "
                             f"{clash}.csv; rename one of them")
+    seen = {}
+    for stem in names:
+        key = unicodedata.normalize("NFC", stem).casefold()
+        if key in seen:
+            raise ScenarioError(f"{scenario.path}: [[case]] names give the files {seen[key]}.csv "
+                                f"and {stem}.csv, which differ only in letter case (one file "
+                                "on macOS and Windows); rename one of them")
+        seen[key] = stem
 
 
 class Result:

@@ -73,3 +73,33 @@ def test_non_ascii_case_names_give_distinct_files(tmp_path, fmu_path):
     assert code == 0, err
     csvs = sorted(p.name for p in out.glob("*.csv") if not p.name.startswith("spectra_"))
     assert len(csvs) == 5 and "é.csv" in csvs and "ü.csv" in csvs and "Erdbeben_1.csv" in csvs
+
+
+@pytest.mark.parametrize("names,files", [
+    (("Case", "case"), ("Case.csv", "case.csv")),
+    (("É", "é"), ("É.csv", "é.csv")),
+    (("Straße", "STRASSE"), ("Straße.csv", "STRASSE.csv")),
+])
+def test_case_names_differing_only_in_letter_case_are_refused(tmp_path, fmu_path, names, files):
+    """Before: "Case" and "case" ran (exit 0) into Case.csv and case.csv, one file on the
+    case-insensitive file systems of macOS and Windows: one case's results lost there. Now one
+    line, exit 2, nothing written."""
+    cases = "".join(f'[[case]]\nname = "{n}"\n' for n in names)
+    path = write(tmp_path, GOOD.replace("stop_time = 1.0", "stop_time = 0.1") + cases)
+    out = tmp_path / "out"
+    code, err = cli_run(path, "--quiet", "--out", out, "--fmu", fmu_path)
+    assert code == 2 and err.count("\n") == 1, err
+    assert (f"{path}: [[case]] names give the files {files[0]} and {files[1]}, which differ "
+            "only in letter case (one file on macOS and Windows); rename one of them") in err
+    assert not out.exists()
+
+
+def test_a_decomposed_case_name_is_the_composed_one(tmp_path, fmu_path):
+    """Before: "e" + U+0301 (NFD, as macOS stores names) became the file e.csv, beside a case
+    "é" (NFC) in é.csv: two spellings of one name, two names on disk. Now both are é.csv, and
+    refused as one file name."""
+    cases = '[[case]]\nname = "\u00e9"\n[[case]]\nname = "e\u0301"\n'
+    path = write(tmp_path, GOOD.replace("stop_time = 1.0", "stop_time = 0.1") + cases)
+    code, err = cli_run(path, "--quiet", "--out", tmp_path / "out", "--fmu", fmu_path)
+    assert code == 2 and err.count("\n") == 1, err
+    assert "[[case]] names map to the same file name \u00e9.csv" in err, err
