@@ -50,7 +50,9 @@ def check(scenario):
                             f"{clash}.csv; rename one of them")
     seen = {}
     for stem in names:
-        key = unicodedata.normalize("NFC", stem).casefold()
+        # simple (one-to-one) upper case, as NTFS compares names: "ß" stays, "é" is "É"
+        key = "".join(u if len(u := c.upper()) == 1 else c
+                      for c in unicodedata.normalize("NFC", stem))
         if key in seen:
             raise ScenarioError(f"{scenario.path}: [[case]] names give the files {seen[key]}.csv "
                                 f"and {stem}.csv, which differ only in letter case (one file "

@@ -78,7 +78,7 @@ def test_non_ascii_case_names_give_distinct_files(tmp_path, fmu_path):
 @pytest.mark.parametrize("names,files", [
     (("Case", "case"), ("Case.csv", "case.csv")),
     (("É", "é"), ("É.csv", "é.csv")),
-    (("Straße", "STRASSE"), ("Straße.csv", "STRASSE.csv")),
+    (("ǆ", "Ǆ"), ("ǆ.csv", "Ǆ.csv")),
 ])
 def test_case_names_differing_only_in_letter_case_are_refused(tmp_path, fmu_path, names, files):
     """Before: "Case" and "case" ran (exit 0) into Case.csv and case.csv, one file on the
