@@ -23,6 +23,13 @@ DEFAULT_PERIODS = (0.01, 10.0, 200)
 DEFAULT_DAMPING = (0.05,)
 #: ASCE 4 peak broadening of floor spectra: +-15 % of the period
 BROADENING = 0.15
+#: the periods a spectrum may ask for (s): 1 us (1 MHz, above any shock spectrum's range) to
+#: 1e6 s (11.6 days, longer than any record). Beyond them a spectrum says nothing new (PSa is
+#: the PGA below, Sd the record's ground displacement above, to many digits), and w^2 leaves
+#: double precision below 1e-154 s (nan before: issue 20)
+PERIOD_LIMITS = (1e-6, 1e6)
+#: at most this many periods (each is one filter pass over every series)
+MAX_PERIODS = 10_000
 
 
 @dataclass
@@ -75,8 +82,9 @@ def sdof_filters(periods, damping, h):
                     -p11 * q0[:, 0] + p01 * q0[:, 1]], axis=1)
     det = p00 * p11 - p01 * p10
     den = np.stack([np.ones_like(w), -(p00 + p11), det], axis=1)
-    u_before = -(p11 * q1[:, 0] - p01 * q1[:, 1]) / det  # first entry of -P^-1 q1
-    zi = np.stack([num[:, 1] - den[:, 2] * u_before, num[:, 2]], axis=1)
+    # det u_before = -(adj(P) q1)_0: no division by det = exp(-2 zeta w h), which underflows to
+    # 0 for a damped oscillator much stiffer than the step (nan before: issue 20)
+    zi = np.stack([num[:, 1] + (p11 * q1[:, 0] - p01 * q1[:, 1]), num[:, 2]], axis=1)
     return num, den, zi
 
 

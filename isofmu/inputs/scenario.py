@@ -99,6 +99,23 @@ SPECTRA_KEYS = {"damping", "periods", "broadening"}
 PERIOD_RANGE_KEYS = {"min", "max", "count"}
 
 
+def _period(chk, table, where, key, default=None):
+    """A period in s within spectra.PERIOD_LIMITS (why there: its comment)."""
+    value = chk.number(table, where, key, default, positive=True)
+    low, high = spectra.PERIOD_LIMITS
+    if not low <= value <= high:
+        raise chk.error(f"{where} {key} = {table.get(key, value)!r}",
+                        f"must be between {low:g} and {high:g} s (beyond them a spectrum is the "
+                        "PGA, or the ground displacement, to many digits)")
+    return value
+
+
+def _short(values, n=6):
+    """A long list in a message: its first entries and how many there are."""
+    return repr(values) if len(values) <= n else f"[{', '.join(map(repr, values[:n]))}, ...] " \
+        f"({len(values)} entries)"
+
+
 def spectra_settings(chk, table):
     """[spectra]: damping = [0.05] (ratios in (0, 1)), periods = {min = 0.01, max = 10,
     count = 200} (log-spaced) or a list of periods in s, broadening = 0.15 (ASCE 4)."""
@@ -117,18 +134,20 @@ def spectra_settings(chk, table):
     if isinstance(periods, dict):
         pw = f"{where} periods"
         chk.keys(periods, pw, PERIOD_RANGE_KEYS)
-        lo = chk.number(periods, pw, "min", spectra.DEFAULT_PERIODS[0], positive=True)
-        hi = chk.number(periods, pw, "max", spectra.DEFAULT_PERIODS[1], positive=True)
+        lo = _period(chk, periods, pw, "min", spectra.DEFAULT_PERIODS[0])
+        hi = _period(chk, periods, pw, "max", spectra.DEFAULT_PERIODS[1])
         count = chk.integer(periods, pw, "count", spectra.DEFAULT_PERIODS[2], minimum=2,
-                            maximum=10_000)
+                            maximum=spectra.MAX_PERIODS)
         if hi <= lo:
             raise chk.error(f"{pw} max = {hi!r}", f"must be greater than min = {lo!r}")
         grid = spectra.default_periods(lo, hi, count)
     elif isinstance(periods, list) and periods:
-        grid = np.array([chk.number({"periods": v}, where, "periods", positive=True)
-                         for v in periods])
+        if len(periods) > spectra.MAX_PERIODS:
+            raise chk.error(f"{where} periods", f"{len(periods)} periods: at most "
+                            f"{spectra.MAX_PERIODS}")
+        grid = np.array([_period(chk, {"periods": v}, where, "periods") for v in periods])
         if np.any(np.diff(grid) <= 0):
-            raise chk.error(f"{where} periods = {periods!r}", "must increase")
+            raise chk.error(f"{where} periods = {_short(periods)}", "must increase")
     else:
         raise chk.error(f"{where} periods = {periods!r}", "expected {min, max, count} or a "
                         "non-empty list of periods in s")

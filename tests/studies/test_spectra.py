@@ -92,6 +92,56 @@ def test_zero_period_limit_is_the_pga(elcentro_scaled):
     assert s.psa[0, 0] == pytest.approx(HANDBOOK_PGA, rel=1e-3)
 
 
+@pytest.mark.parametrize("zeta", [0.05, 0.5, 0.99])
+@pytest.mark.parametrize("period", [1e-6, 1e-4])
+def test_a_damped_oscillator_far_stiffer_than_the_step_is_its_quasi_static_limit(
+        elcentro_scaled, period, zeta):
+    """Before: nan (exit 0 in a run) once exp(-2 zeta w h), the filter's det, underflowed to 0
+    (T = 1e-4 s, zeta = 0.5, h = 0.02 s). Closed form: with the transient gone (exp(-zeta w h)
+    < 1e-27), an input linear over each step of slope s_n = (a_n - a_{n-1})/h gives the
+    particular solution u_n = -(a_n - 2 zeta s_n/w)/w^2, so PSa = max |a_n - 2 zeta s_n/w|
+    (the first sample: at rest, u_0 = 0)."""
+    _, a = elcentro_scaled
+    h = 0.02
+    w = 2 * np.pi / period
+    s = spectra.response_spectra(a, h, [period], [zeta])
+    assert np.isfinite(s.sd).all()
+    expected = np.max(np.abs(a[1:] - 2 * zeta * np.diff(a) / (h * w)))
+    assert s.psa[0, 0] == pytest.approx(expected, rel=1e-11)
+
+
+def test_periods_beyond_the_limits_are_refused(tmp_path, fmu_path, capsys):
+    """Before: periods = [1e-300, 1e300] ran (exit 0) and wrote nan in every column at 1e-300
+    s (w^2 overflows). The limits 1e-6 .. 1e6 s hold both forms; at them the spectrum is its
+    limit (PSa -> PGA; Sd -> the largest ground displacement, which undamped at 1e6 s it
+    reaches to 1e-7: El Centro integrated twice as a record linear between samples)."""
+    base = ELCENTRO_SCENARIO.read_text().replace(
+        'record = "', f'record = "{ELCENTRO_SCENARIO.parent.parent}/').replace(
+        "[simulation]", "[simulation]\nstop_time = 0.2", 1)
+    for bad, words in [("periods = [1e-300, 1e300]", "periods = 1e-300: must be between "
+                        "1e-06 and 1e+06 s"),
+                       ("periods = [0.1, 1e300]", "periods = 1e+300: must be between"),
+                       ("periods = { min = 1e-7, max = 1 }", "periods min = 1e-07: must be "
+                        "between 1e-06 and 1e+06 s"),
+                       ("periods = { min = 1, max = 2e6 }", "periods max = 2000000.0: must be"),
+                       ("periods = [" + ", ".join(f"{k / 100:g}" for k in range(1, 10_002))
+                        + "]",
+                        "[spectra] periods: 10001 periods: at most 10000")]:
+        path = write(tmp_path, base + f"\n[spectra]\n{bad}\n")
+        assert isofmu(path, "--quiet", "--out", tmp_path / "bad", "--fmu", fmu_path) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and words in err[0] and "[spectra]" in err[0], err
+        assert not (tmp_path / "bad").exists()
+    _, a = np.loadtxt(ELCENTRO_SCENARIO.parent.parent / "records" / "elcentro_1940_ns.csv",
+                      delimiter=",", skiprows=1).T
+    h = 0.02
+    v = np.concatenate([[0.0], np.cumsum((a[1:] + a[:-1]) / 2 * h)])
+    d = np.concatenate([[0.0], np.cumsum(v[:-1] * h + (2 * a[:-1] + a[1:]) / 6 * h * h)])
+    s = spectra.response_spectra(a, h, list(spectra.PERIOD_LIMITS), [0.0, 0.05])
+    assert s.psa[:, 0] == pytest.approx(np.abs(a).max(), rel=1e-6)
+    assert s.sd[0, 1] == pytest.approx(np.abs(d).max(), rel=1e-7)  # undamped: no drift
+
+
 def test_broadened_demand_is_the_largest_ordinate_of_the_band():
     s = spectra.Spectra(np.array([0.8, 0.9, 1.0, 1.1, 1.2]), np.array([0.05]),
                         np.array([[5.0, 1.0, 1.0, 1.0, 9.0]]) / (2 * np.pi / 1.0) ** 2)
