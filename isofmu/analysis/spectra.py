@@ -32,6 +32,15 @@ PERIOD_LIMITS = (1e-6, 1e6)
 MAX_PERIODS = 10_000
 
 
+def period_problem(period):
+    """Why ``period`` (s) is no spectrum period (outside PERIOD_LIMITS), or None."""
+    low, high = PERIOD_LIMITS
+    if low <= period <= high:
+        return None
+    return (f"must be between {low:g} and {high:g} s (beyond them a spectrum is the PGA, or the "
+            "ground displacement, to many digits)")
+
+
 @dataclass
 class Spectra:
     """Spectra of one or more series: ``sd[..., d, p]`` for damping ``dampings[d]`` and period

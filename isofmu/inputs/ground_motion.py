@@ -54,6 +54,11 @@ COMMON_MOTION_KEYS = {"type", "scale", "scale_to_pga", "scale_to_sa", "start", "
 #: scenario file holds in memory comfortably (every record is read before anything runs).
 MAX_RECORDS = 10_000
 SA_KEYS = {"period", "value", "damping"}
+#: a scale factor (scale_to_pga, scale_to_sa) outside these is warned about: a record scaled
+#: more than 4x (or to less than a quarter) keeps the duration and frequency content of an
+#: earthquake of another size, which practice avoids (factors of 1/4 .. 4, e.g. Bommer and
+#: Acevedo 2004); a 2-sample record scaled to PSa got 2435 silently (issue 20)
+PLAUSIBLE_SCALE = (0.25, 4.0)
 
 
 def search_folders(path):
@@ -405,6 +410,9 @@ def _sa_target(chk, spec, where, cases):
         raise chk.error(f"{where} period = {period!r}", 'expected a period in s or "isolated"')
     else:
         period = chk.number(spec, where, "period", positive=True)
+    why = spectra.period_problem(period)
+    if why is not None:
+        raise chk.error(f"{where} period = {spec['period']!r}", why)
     target, _ = pga_target(chk, spec, where, "value")
     damping = chk.number(spec, where, "damping", 0.05, minimum=0.0)
     if damping >= 1.0:
@@ -433,9 +441,16 @@ def _scaled(chk, where, rec, rule):
             raise chk.error(at, "the motion is all zeros")
         factor = value / rec.pga
     elif kind == "sa":
-        psa = _spectral_acceleration(rec, sa["period_s"], sa["damping"])
+        period = sa["period_s"]
+        if rec.duration < period:  # a 2-sample record got a factor of 2435 (issue 20)
+            raise chk.error(at, f"the motion lasts {rec.duration:.4g} s, less than the period "
+                            f"{period:.4g} s it is scaled at: the oscillator does not finish "
+                            "one cycle within it, so its PSa measures the start of its "
+                            "response, not the motion; give a longer record or scale at a "
+                            "shorter period")
+        psa = _spectral_acceleration(rec, period, sa["damping"])
         if not psa > 0:
-            raise chk.error(at, f"the motion's PSa at {sa['period_s']:.4g} s is 0 (the motion "
+            raise chk.error(at, f"the motion's PSa at {period:.4g} s is 0 (the motion "
                             "is all zeros)")
         factor = value / psa
         spectral = dict(sa, record_sa_m_s2=psa)
@@ -444,6 +459,12 @@ def _scaled(chk, where, rec, rule):
     with np.errstate(all="ignore"):
         rec = rec.scaled(factor)
     _check_motion(chk, at, rec, " after scaling")
+    low, high = PLAUSIBLE_SCALE
+    if kind in ("pga", "sa") and not low <= factor <= high:
+        warning = (f"scale factor {factor:.4g} is outside {low:g} .. {high:g}: the record keeps "
+                   "the duration and frequency content of an earthquake of another size")
+        rec.warnings.append(f"{at}: {warning}")
+        rec.notes.append(warning)
     return rec, spectral
 
 

@@ -133,4 +133,5 @@ def resample(record, step):
     note = (f"resampled from dt = {record.dt!r} s to {step!r} s by linear interpolation "
             f"({len(record.time)} -> {n} samples)")
     return Record(times, input_at(record, times), step, record.source, record.units,
-                  record.description, record.scale, record.notes + [note])
+                  record.description, record.scale, record.notes + [note],
+                  metadata=dict(record.metadata), warnings=list(record.warnings))

@@ -102,11 +102,9 @@ PERIOD_RANGE_KEYS = {"min", "max", "count"}
 def _period(chk, table, where, key, default=None):
     """A period in s within spectra.PERIOD_LIMITS (why there: its comment)."""
     value = chk.number(table, where, key, default, positive=True)
-    low, high = spectra.PERIOD_LIMITS
-    if not low <= value <= high:
-        raise chk.error(f"{where} {key} = {table.get(key, value)!r}",
-                        f"must be between {low:g} and {high:g} s (beyond them a spectrum is the "
-                        "PGA, or the ground displacement, to many digits)")
+    why = spectra.period_problem(value)
+    if why is not None:
+        raise chk.error(f"{where} {key} = {table.get(key, value)!r}", why)
     return value
 
 

@@ -319,6 +319,9 @@ BAD = [
     ('records = ["suite/*.csv"]\nscale_to_sa = { period = 2.5, value = 1.0, dampign = 0.1 }',
      'unknown key "dampign" (did you mean "damping"?)'),
     ('records = [3]', "expected a list of record files or globs"),
+    # before (issue 20): a PSa of nan, reported as "the motion is all zeros"
+    ('records = ["suite/*.csv"]\nscale_to_sa = { period = 1e-300, value = 1.0 }',
+     "scale_to_sa] period = 1e-300: must be between 1e-06 and 1e+06 s"),
 ]
 
 
@@ -425,3 +428,71 @@ def test_scale_to_sa_of_a_single_record(tmp_path, fmu_path):
     _, _, psa = sdof.pseudo_response_spectra(raw * g["scale_factor"], 0.02, np.array([1.0]),
                                              0.05)
     assert psa[0] == pytest.approx(0.2 * G, rel=1e-7)
+
+
+# -- scaling a record too short for its period, by an implausible factor (issue 20) ------------
+
+def test_a_record_shorter_than_its_scaling_period_is_refused(tmp_path, fmu_path, capsys):
+    """Before: a 2-sample record in a scale_to_sa suite got a factor of 2435 (PGA 248 g) and
+    entered the statistics silently. A record shorter than the period it is scaled at (T1 =
+    2.554 s, numpy) is refused in one line: an oscillator of that period has not finished one
+    cycle within it."""
+    folder = two_records(tmp_path)
+    lines = (KT / "kt_03.csv").read_text().splitlines()
+    (folder / "short.csv").write_text("\n".join(lines[:1] + lines[400:402]) + "\n")
+    path = tmp_path / "s.toml"
+    path.write_text(suite_text(["suite/*.csv"], scaling='scale_to_sa = { period = "isolated", '
+                               'value = "0.1 g", damping = 0.0238 }'))
+    capsys.readouterr()
+    assert isofmu_run(path, "--quiet", "--out", tmp_path / "o", "--fmu", fmu_path) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert ('[ground_motion] scale_to_sa (record "short.csv"): the motion lasts 0.02 s, less '
+            f"than the period {isolated_period():.4g} s it is scaled at") in err, err
+    assert not (tmp_path / "o").exists()
+
+
+def test_an_implausible_scale_factor_is_warned_about(tmp_path, fmu_path, capsys):
+    """Before: any factor was applied silently. A factor outside 1/4 .. 4 (each record's factor
+    from eqsig's PSa at T1 here) is said on stderr and in the record's notes; the run goes
+    on."""
+    from eqsig import sdof
+    folder = two_records(tmp_path)
+    path = tmp_path / "s.toml"
+    path.write_text(suite_text(["suite/*.csv"], scaling='scale_to_sa = { period = "isolated", '
+                               'value = "1 g", damping = 0.0238 }'))
+    capsys.readouterr()
+    assert isofmu_run(path, "--quiet", "--out", tmp_path / "o", "--fmu", fmu_path) == 0
+    err = capsys.readouterr().err.splitlines()
+    notes = {n: r["notes"] for n, r in summary_of(tmp_path / "o")["records"].items()}
+    warned = 0
+    for name in ("kt_01.csv", "kt_02.csv"):
+        raw = np.loadtxt(folder / name, delimiter=",", skiprows=1)[:, 1]
+        psa = sdof.pseudo_response_spectra(raw, 0.02, np.array([isolated_period()]), 0.0238)[2]
+        factor = G / psa[0]
+        text = f"scale factor {factor:.4g} is outside 0.25 .. 4"
+        said = [line for line in err if f'(record "{name}"): {text}' in line]
+        if not 0.25 <= factor <= 4:
+            warned += 1
+            assert len(said) == 1 and said[0].startswith("isofmu: warning: [ground_motion] "
+                                                         "scale_to_sa"), err
+            assert any(n.startswith(text) for n in notes[name]), notes
+        else:
+            assert not said and not notes[name]
+    assert warned, "the test needs a factor outside 1/4 .. 4"
+
+
+def test_a_resampled_record_keeps_its_warnings(tmp_path, fmu_path, capsys):
+    """Before: resampling a record ([simulation] resample = true) dropped its warnings (and
+    metadata): a record scaled 5.7x (El Centro's 0.348 g to 2 g) said nothing."""
+    p = tmp_path / "one.toml"
+    p.write_text(f'[scenario]\nname = "one"\n[ground_motion]\nrecord = "{ELCENTRO}"\n'
+                 'scale_to_pga = "2 g"\n[simulation]\nstop_time = 0.3\nstep = 0.015\n'
+                 'resample = true\n')
+    capsys.readouterr()
+    assert isofmu_run(p, "--quiet", "--out", tmp_path / "o", "--fmu", fmu_path) == 0
+    raw = np.loadtxt(ELCENTRO, delimiter=",", skiprows=1)[:, 1]
+    factor = 2 * G / np.max(np.abs(raw))
+    err = capsys.readouterr().err
+    assert (f"isofmu: warning: [ground_motion] scale_to_pga = '2 g': scale factor {factor:.4g} "
+            "is outside 0.25 .. 4") in err, err
