@@ -4,8 +4,10 @@ PGA, a PSa at a period), or a suite of record files and globs, each prepared the
 sampled for the ``[simulation]`` step (``run_length``). Every problem is one ScenarioError line
 naming the file, key and value."""
 
+import fnmatch
 import glob
 import math
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -245,8 +247,10 @@ def _glob(scenario_path, entry):
     absolute = Path(pattern).is_absolute()
     for base in [None] if absolute else search_folders(scenario_path):
         try:
-            if glob.has_magic(pattern):
-                found = glob.glob(pattern, root_dir=base, recursive=True)
+            if "**" in Path(pattern).parts:
+                found = _recursive_glob(base, pattern)
+            elif glob.has_magic(pattern):
+                found = glob.glob(pattern, root_dir=base)
             else:
                 found = [pattern] if (Path(base or "") / pattern).exists() else []
         except (OSError, ValueError):  # a name too long, an unreadable folder
@@ -256,6 +260,56 @@ def _glob(scenario_path, entry):
         if hits:
             return hits
     return None
+
+
+def _recursive_glob(base, pattern):
+    """glob.glob(pattern, root_dir=base, recursive=True), each real folder entered once per
+    ``**``: glob follows a link back to a parent until the path is 40 levels deep (issue 20: the
+    suite named a record by that path), and two such links give 2^40 paths (a hang)."""
+    parts = Path(pattern).parts
+    found, seen = [], set()
+
+    def match(prefix, i):
+        full = os.path.join(base or "", prefix) if prefix else (base or ".")
+        if i == len(parts):
+            found.append(prefix)
+            return
+        part = parts[i]
+        if part == "**":
+            try:
+                st = os.stat(full)
+            except OSError:
+                return
+            if (i, st.st_dev, st.st_ino) in seen:  # a link back to a folder already walked
+                return
+            seen.add((i, st.st_dev, st.st_ino))
+            match(prefix, i + 1)  # zero folders
+            for name in _listdir(full, folders=True):
+                match(os.path.join(prefix, name), i)
+        elif glob.has_magic(part):
+            for name in fnmatch.filter(_listdir(full, hidden=part.startswith(".")), part):
+                match(os.path.join(prefix, name), i + 1)
+        elif os.path.lexists(os.path.join(full, part)):
+            match(os.path.join(prefix, part), i + 1)
+
+    if parts and Path(pattern).is_absolute():
+        match(parts[0], 1)
+    else:
+        match("", 0)
+    return [f for f in found if f]
+
+
+def _listdir(folder, folders=False, hidden=False):
+    """The sorted names in ``folder`` (only its sub-folders if ``folders``), without hidden
+    ones unless ``hidden``, as glob lists them; [] if it cannot be listed."""
+    try:
+        names = sorted(os.listdir(folder))
+    except OSError:
+        return []
+    names = [n for n in names if hidden or not n.startswith(".")]
+    if folders:
+        names = [n for n in names if os.path.isdir(os.path.join(folder, n))]
+    return names
 
 
 def _record_info(rec):
@@ -338,7 +392,7 @@ def _windowed(chk, table, where, rec):
         raise chk.error(where, str(err)) from None
 
 
-_QUANTITY = re.compile(r"\s*([+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)\s*(.*?)\s*")
+_QUANTITY = re.compile(r"\s*([+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)\s*(.*?)\s*")
 
 
 def pga_target(chk, table, where, key="scale_to_pga"):

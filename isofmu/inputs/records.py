@@ -12,11 +12,21 @@ from pathlib import Path
 import numpy as np
 
 from ..results import output
+from .files import MissingFile, UnreadableFile, kind_problem, read_bytes
 
 from ..fmu.constants import GRAVITY as G  # m/s2 per g: standard gravity, declared once
 #: acceleration units of a record file -> factor to m/s2
 ACCELERATION_UNITS = {"m/s2": 1.0, "g": G, "cm/s2": 0.01, "mm/s2": 0.001, "gal": 0.01}
 CSV_HEADER = "time_s,accel_m_s2"
+#: a record file may hold at most this many bytes and samples (issue 20: /dev/zero was read
+#: until the OOM killer came): 4 million samples are 5.5 h at 200 Hz, 64 MiB holds them in
+#: the AT2 layout (15 characters a value); the cap bounds memory (about 0.1 GB of floats)
+MAX_RECORD_BYTES = 64 * 2**20
+MAX_RECORD_SAMPLES = 4_000_000
+#: a CSV header longer than this is no header (a column name of a megabyte)
+MAX_HEADER_CHARS = 1000
+#: a message quotes at most this many characters of what it refuses (middle elided)
+_MESSAGE_CHARS = 1000
 _DT_RTOL = 1e-6  # a sample interval may differ from the first by this much (print rounding)
 #: a record's PGA outside these bounds (in g) is warned about: above, no earthquake shook the
 #: ground that hard (cm/s2 read as m/s2 lands there); below, values in g labelled m/s2 or
@@ -57,7 +67,11 @@ class RecordError(ValueError):
 
     def __init__(self, path, line, message):
         where = f"{path}:{line}" if line else f"{path}"
-        super().__init__(one_line(f"{where}: {message}"))
+        message = one_line(message)
+        if len(message) > _MESSAGE_CHARS:  # a quoted line of a megabyte: keep both ends
+            half = _MESSAGE_CHARS // 2
+            message = f"{message[:half]}...{message[-half:]}"
+        super().__init__(one_line(f"{where}: ") + message)
 
     def __reduce__(self):  # picklable although __init__ takes three arguments (sweep workers)
         return _record_error, (str(self),)
@@ -117,7 +131,9 @@ class Record:
 
 #: a number as records write it: Python's float() also takes '1_000', '١' (Arabic-Indic
 #: digits) and surrounding whitespace, which no record format means
-_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+#: (one way to match each number: '[0-9]+\.?[0-9]*' split a run of digits two ways, and a
+#: megabyte of digits ending in a letter took hours to refuse)
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 _NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.I)
 
 
@@ -139,23 +155,49 @@ class _Lines(list):
     ends_with_break = True
 
 
-# \r\r\n (PEER files written through a text-mode layer twice), \r\n, \n, or a lone \r: each
-# one line break. str.splitlines() would also split at \x0b, \x1c, \u2028, ... and turn
-# \r\r\n into two breaks, so line numbers in messages would not be the file's.
-_BREAK = re.compile(r"\r*\n|\r")
+def _split_lines(data):
+    """The lines of ``data`` (bytes): \r\r\n (PEER files written through a text-mode layer
+    twice), \r\n, \n or a lone \r each one line break. str.splitlines() would also split at
+    \x0b, \x1c, \u2028, ... and turn \r\r\n into two breaks, so line numbers in messages would
+    not be the file's. Split at \n first, then at lone \r: linear (the regular expression
+    '\r*\n|\r' backtracked quadratically over a run of lone \r)."""
+    pieces = data.split(b"\n")
+    lines = []
+    for i, piece in enumerate(pieces):
+        if i < len(pieces) - 1:
+            piece = piece.rstrip(b"\r")  # the \r's before a \n belong to its break
+        lines.extend(piece.split(b"\r"))
+    return lines
+
+
+def _decode(raw):
+    """A line as text: UTF-8, else Latin-1 (a Windows editor's 'é' in a station name must not
+    make a record unreadable; values are checked strictly by ``_number``, so a non-ASCII byte
+    in one is refused by its line)."""
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        return raw.decode("latin-1")
 
 
 def _lines(path):
+    """The lines of a record file: a regular file of at most MAX_RECORD_BYTES bytes and
+    MAX_RECORD_SAMPLES lines (plus an AT2 header), else RecordError."""
     path = Path(path)
     try:
-        with open(path, encoding="utf-8-sig", errors="strict", newline="") as f:
-            text = f.read()  # newline="": the line breaks as the file has them
-    except FileNotFoundError:
+        data = read_bytes(path, MAX_RECORD_BYTES, "record file")
+    except MissingFile:
         raise RecordError(path, 0, "no such file") from None
-    except (OSError, UnicodeDecodeError, ValueError) as err:  # ValueError: NUL in the name
-        raise RecordError(path, 0, f"cannot be read ({err})") from None
-    lines = _Lines(_BREAK.split(text))
-    lines.ends_with_break = not text or bool(_BREAK.search(text[-1:]))
+    except UnreadableFile as err:
+        raise RecordError(path, 0, str(err)) from None
+    if data.startswith(b"\xef\xbb\xbf"):  # a UTF-8 BOM (Windows editors write one)
+        data = data[3:]
+    raw = _split_lines(data)
+    if len(raw) > MAX_RECORD_SAMPLES + 4:
+        raise RecordError(path, 0, f"holds {len(raw) - (raw[-1] == b''):,} lines, more than "
+                          f"the {MAX_RECORD_SAMPLES:,} samples a record may hold")
+    lines = _Lines(_decode(line) for line in raw)
+    lines.ends_with_break = not data or data[-1:] in (b"\n", b"\r")
     if lines and lines[-1] == "":
         lines.pop()
     return lines
@@ -249,6 +291,10 @@ def _csv_header(path, line, units):
     """(delimiter, unit) of a CSV header line: two columns, time (in s) and an acceleration
     whose unit the header or the scenario's ``units`` names (both: they must agree)."""
     text = line.strip()
+    if len(text) > MAX_HEADER_CHARS:  # (and _BRACKETED would backtrack over it for hours)
+        raise RecordError(path, 1, f"header is {len(text):,} characters long, more than a "
+                          f"header of two column names ({MAX_HEADER_CHARS:,}); expected e.g. "
+                          f"{CSV_HEADER!r}")
     delimiter = ";" if ";" in text else "," if "," in text else None
     cells = text.split(delimiter)
     if len(cells) != 2:
@@ -320,11 +366,13 @@ def _plausible(rec):
     return rec
 
 
-_NPTS_DT = (re.compile(r"NPTS\s*=\s*(\d+)\s*,?\s*DT\s*=\s*([-+0-9.Ee]+)", re.I),
+# (each with one way to match a run of spaces: '\s*,?\s*' and '\s*(?:OF|IN)?\s*' split a
+# megabyte of spaces every way before failing, for hours)
+_NPTS_DT = (re.compile(r"NPTS\s*=\s*(\d+)\s*(?:,\s*)?DT\s*=\s*([-+0-9.Ee]+)", re.I),
             re.compile(r"^\s*(\d+)\s+([-+0-9.Ee]+)\s+NPTS\s*,\s*DT", re.I))
 # the quantity line: 'ACCELERATION TIME SERIES IN UNITS OF G' (NGA-West2), 'ACCELERATION TIME
 # HISTORY IN UNITS OF G.  FILTER POINTS: ...' (older PEER), 'VELOCITY ... UNITS OF CM/SEC'
-_UNITS_OF = re.compile(r"\bUNITS?\s*(?:OF|IN|:|=)?\s*([^\s,;]+)", re.I)
+_UNITS_OF = re.compile(r"\bUNITS?\s*(?:(?:OF|IN|:|=)\s*)?([^\s,;]+)", re.I)
 _DATE = re.compile(r"\d{1,2}/\d{1,2}/\d{2,4}")
 #: PEER's file suffixes of the other quantities
 OTHER_QUANTITIES = {".vt2": "velocity", ".dt2": "displacement"}
@@ -371,6 +419,9 @@ def read_at2(path):
     npts, dt = int(match.group(1)), _number(path, 4, match.group(2))
     if not dt > 0:
         raise RecordError(path, 4, f"DT = {dt} must be positive")
+    if npts > MAX_RECORD_SAMPLES:
+        raise RecordError(path, 4, f"NPTS = {npts}: more than the {MAX_RECORD_SAMPLES:,} "
+                          "samples a record may hold")
     quantity = lines[2].strip()
     upper = quantity.upper()
     for other in ("VELOCITY", "DISPLACEMENT"):
@@ -391,6 +442,9 @@ def read_at2(path):
     values, tokens, last = [], [], 4
     for lineno, line in enumerate(lines[4:], start=5):
         words = line.split()
+        if len(values) + len(words) > npts:  # refused at once, not after reading the rest
+            raise RecordError(path, lineno, f"header declares NPTS = {npts} but the file holds "
+                              f"more values (value {npts + 1} is on line {lineno})")
         values.extend(_number(path, lineno, tok) for tok in words)
         tokens.extend(words)
         if words:
@@ -449,6 +503,9 @@ def read_record(path, fmt=None, dt=None, units=None):
     """Read a record, choosing the reader from ``fmt`` or the file name (.csv, .at2, other).
     ``units`` is for a column, or a CSV whose header names none."""
     suffix = Path(path).suffix.lower()
+    problem = kind_problem(path)  # a folder or a device, before asking for what reading needs
+    if problem:
+        raise RecordError(path, 0, problem)
     if fmt is None and suffix in OTHER_QUANTITIES:
         raise RecordError(path, 0, f"a PEER {OTHER_QUANTITIES[suffix]} record ({suffix.upper()}); "
                           "give the acceleration record (.AT2)")

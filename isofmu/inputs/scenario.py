@@ -21,6 +21,7 @@ from ..results import engineering, units
 from ..results.stats import SUITE_STATISTICS
 from . import motion
 from .checker import Checker, ScenarioError  # noqa: F401 (ScenarioError: the API)
+from .files import MissingFile, UnreadableFile, read_bytes
 from .ground_motion import (MAX_SAMPLES, SuiteRecord, ground_motion, run_length, scaling_text,
                             suite_motions)
 from .parameters import model_layer, resolve_parameters
@@ -218,13 +219,21 @@ def _load(path, data):
     return scenario
 
 
+#: a scenario file is a page of TOML; one beyond this is not one (issue 20: /dev/zero as the
+#: scenario was read until memory ran out)
+MAX_SCENARIO_BYTES = 4 * 2**20
+
+
 def _read_toml(path):
     try:
         # utf-8-sig: a BOM (Windows editors write one) is not TOML but means nothing
-        return tomllib.loads(path.read_text(encoding="utf-8-sig"))
-    except FileNotFoundError:
+        return tomllib.loads(read_bytes(path, MAX_SCENARIO_BYTES, "scenario file")
+                             .decode("utf-8-sig"))
+    except MissingFile:
         raise ScenarioError(f"{path}: no such scenario file") from None
-    except (OSError, UnicodeDecodeError) as err:
+    except UnreadableFile as err:
+        raise ScenarioError(f"{path}: {err}") from None
+    except UnicodeDecodeError as err:
         raise ScenarioError(f"{path}: cannot be read ({err})") from None
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: invalid TOML: {err}") from None
