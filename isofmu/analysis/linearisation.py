@@ -146,9 +146,18 @@ def at_displacement(p, d=None):
                                  "amplitude D")
     e = effective_properties(p, d)
     if not e["effective_stiffness"] > 0.0:
+        # the law's own parameters name the cause (issue 20: a diverging Bouc-Wen set was
+        # blamed on the friction coefficient, which Bouc-Wen does not read)
+        if "bearing.friction_coefficient" in law.parameters:
+            raise LinearisationError(f"bearing.model = {p['bearing.model']} ({law.name}) with "
+                                     "friction coefficient "
+                                     f"{p['bearing.friction_coefficient']!r} has no stiffness "
+                                     "at any amplitude: the base is free")
+        given = ", ".join(f"{n.split('.', 1)[1]} = {p[n]!r}" for n in law.parameters)
         raise LinearisationError(f"bearing.model = {p['bearing.model']} ({law.name}) with "
-                                 f"friction coefficient {p['bearing.friction_coefficient']!r} "
-                                 "has no stiffness at any amplitude: the base is free")
+                                 f"{given} has no positive secant stiffness at D = {d!r} m "
+                                 f"(F(D)/D = {e['effective_stiffness']:.4g} N/m): its "
+                                 "steady cycle at that amplitude is not a bearing's loop")
     elastic = "" if e["characteristic_strength"] == 0.0 or e["loop_energy"] > 0.0 else (
         f"; elastic, D <= D_y = {e['yield_displacement']:.4g} m")
     return Linearisation(law.name, e["effective_stiffness"],
