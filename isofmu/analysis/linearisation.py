@@ -4,18 +4,24 @@ displacement as ASCE 7 chapter 17 defines them (summary.json ``equivalent_linear
 linear bearing that modal analysis and the design guideline (eq. 22.12, 22.13, 22.26) use for
 a nonlinear law (``Linearisation``: ``isofmu modal``, ``isofmu design``, a run's modal table).
 
-ASCE 7-16 eqs. 17.8-1 and 17.8-2, with the maximum positive and negative displacements D+ and
-D- of the record and the extreme bearing forces F+ and F- (the loop's corners; at the instant of
-a displacement peak a sliding bearing is stuck and its force is anywhere within +-mu W):
+ASCE 7-16 eq. 17.8-1 with the maximum positive and negative displacements D+ and D- of the
+record and the bearing forces F+ and F- at them (the loop's corners: the hysteretic force
+F_b - c_b v_b as the bearing arrives at D+-, the largest on the branch that reaches it -- a
+sliding bearing sticks at the sampled reversal, its force then anywhere in +-mu W; the record's
+extreme forces are not F+- once c_b > 0, the dashpot's c_b v_b peaking mid-stroke):
 
-    k_eff = (|F+| + |F-|) / (|D+| + |D-|),   beta_eff = (2/pi) E_loop / (k_eff (|D+| + |D-|)^2)
+    k_eff = (|F+| + |F-|) / (|D+| + |D-|)
 
-E_loop is the energy the bearing dissipates by yielding or friction over the full cycle that
-contains the peak displacement (its ``bearing.dissipated_energy`` from the reversal before the
-peak to the reversal after the next one); the ``ideal_*`` entries beside it are the law's own
-equivalent linear bearing at D = (|D+| + |D-|)/2 (``laws.effective_properties``: the loop
-4 Q_d (D - D_y), Q_d the characteristic strength, the force at zero displacement, and D_y the
-yield displacement; its secant k_2 + Q_d/D). The bearing's viscous c_b is not in E_loop.
+The damping (``effective_damping``, the design value) is the code-consistent one at
+D = (|D+| + |D-|)/2: the law's own loop there (``laws.effective_properties``: 4 Q_d (D - D_y),
+Q_d the characteristic strength, D_y the yield displacement; Bouc-Wen its steady cycle), eq.
+17.8-2 with it: beta = E_loop / (2 pi k_eff,law D^2); the ``ideal_*`` entries are that
+bearing. Eqs. 17.8-1/2 are prototype-test formulas at one amplitude; a record has no one
+cycle. What the record's own cycle through the peak gives is kept beside it under its own name
+(``peak_cycle_damping``: the energy dissipated by yielding or friction from the reversal before
+the peak to the reversal after the next one, over (pi/2) k_eff (|D+| + |D-|)^2 of the whole
+record, so lower -- 0.17 against 0.31 for the lead-rubber case under El Centro). The bearing's
+viscous c_b is in neither (``viscous_damping``).
 """
 
 import math
@@ -28,6 +34,8 @@ from ..fmu.laws import effective_period, effective_properties, is_nonlinear, vis
 
 #: the outputs the loops are drawn from; a scenario lists them in [simulation] outputs
 NEEDED = ("base.displacement", "bearing.force", "bearing.dissipated_energy")
+#: the output that takes the dashpot's c_b v_b out of the loop's forces (recorded by every run)
+VELOCITY = "base.velocity"
 
 
 def _reversals(x):
@@ -38,37 +46,48 @@ def _reversals(x):
     return turns
 
 
-def equivalent_linear(params, x, force, energy):
+def _arrival_force(x, force, i_peak, turns, sign):
+    """The largest (sign +1) or smallest (-1) force on the branch of x that arrives at the
+    peak at index i_peak: from the reversal before it to the peak."""
+    before = turns[turns < i_peak]
+    start = int(before[-1]) if len(before) else 0
+    return float(sign * np.max(sign * force[start:i_peak + 1]))
+
+
+def equivalent_linear(params, x, force, energy, velocity=None):
     """ASCE 7 ch. 17 equivalent linear properties of one bearing time history (see the module
     docstring), with the residual displacement (the last value of x); None if the bearing
-    never moved (a sliding bearing that stayed stuck): there is no loop."""
+    never moved (a sliding bearing that stayed stuck): there is no loop. ``velocity`` (v_b)
+    takes the dashpot's c_b v_b out of the forces (without it: taken as 0)."""
+    x, force = np.asarray(x, float), np.asarray(force, float)
     i_pos, i_neg = int(np.argmax(x)), int(np.argmin(x))
     d_pos, d_neg = float(x[i_pos]), float(x[i_neg])
-    # the loop's corners: at a displacement peak a sliding bearing is stuck (v_b = 0) and its
-    # force anywhere in +-mu W of the loop, so F+- are the extreme forces of the record
-    f_pos, f_neg = float(np.max(force)), float(np.min(force))
     span = abs(d_pos) + abs(d_neg)
     if span == 0.0:
         return None
+    hysteretic = force if velocity is None else (
+        force - params["bearing.damping"] * np.asarray(velocity, float))
+    turns = _reversals(x)
+    f_pos = _arrival_force(x, hysteretic, i_pos, turns, +1)
+    f_neg = _arrival_force(x, hysteretic, i_neg, turns, -1)
     k_eff = (abs(f_pos) + abs(f_neg)) / span
     i_peak = i_pos if abs(d_pos) >= abs(d_neg) else i_neg
-    turns = _reversals(x)
     before = turns[turns < i_peak]
     after = turns[turns > i_peak]
     start = int(before[-1]) if len(before) else 0
     end = int(after[1]) if len(after) > 1 else len(x) - 1
-    e_loop = float(energy[end] - energy[start])
+    e_cycle = float(energy[end] - energy[start])
     ideal = effective_properties(params, span / 2.0)  # the law's own loop at that amplitude
-    beta = 2.0 / math.pi * e_loop / (k_eff * span ** 2)
     return {
         "law": laws.law_of(params).name,
         "max_displacement_m": d_pos, "min_displacement_m": d_neg,
         "force_at_max_N": f_pos, "force_at_min_N": f_neg,
         "effective_stiffness_N_m": k_eff,
         "effective_period_s": effective_period(params, k_eff),
-        "loop_energy_J": e_loop,
-        "loop_window_s_index": [start, end],
-        "effective_damping": beta,
+        "effective_damping": ideal["hysteretic_damping"],
+        "peak_cycle_energy_J": e_cycle,
+        "peak_cycle_window_s_index": [start, end],
+        "peak_cycle_damping": 2.0 / math.pi * e_cycle / (k_eff * span ** 2),
         "ideal_effective_stiffness_N_m": ideal["effective_stiffness"],
         "ideal_loop_energy_J": ideal["loop_energy"],
         "ideal_effective_damping": ideal["hysteretic_damping"],
@@ -77,19 +96,22 @@ def equivalent_linear(params, x, force, energy):
         "yield_displacement_m": ideal["yield_displacement"],
         "residual_displacement_m": float(x[-1]),
         "dissipated_energy_J": float(energy[-1]),
-        "definition": "ASCE 7-16 eqs. 17.8-1, 17.8-2: k_eff = (|F+| + |F-|)/(|D+| + |D-|), "
-                      "beta_eff = (2/pi) E_loop/(k_eff (|D+| + |D-|)^2); E_loop the energy "
-                      "dissipated by yielding/friction over the cycle containing the peak "
-                      "displacement (viscous c_b excluded); ideal_*: the law's own equivalent "
-                      "linear bearing at D = (|D+| + |D-|)/2, secant F(D)/D and loop "
-                      "4 Q_d (D - D_y) (Bouc-Wen: its steady cycle -D..D integrated)"}
+        "definition": "ASCE 7-16 eq. 17.8-1: k_eff = (|F+| + |F-|)/(|D+| + |D-|), F+- the "
+                      "bearing's force without c_b v_b as it arrives at D+-; effective_damping "
+                      "(the design value): eq. 17.8-2 for the law's own loop at D = "
+                      "(|D+| + |D-|)/2, E_loop/(2 pi k_eff D^2) with the loop 4 Q_d (D - D_y) "
+                      "and the secant F(D)/D (ideal_*; Bouc-Wen: its steady cycle -D..D "
+                      "integrated); peak_cycle_damping: not a code value, the energy dissipated "
+                      "by yielding/friction over the record's cycle containing the peak "
+                      "displacement, (2/pi) E_cycle/(k_eff (|D+| + |D-|)^2); viscous c_b in "
+                      "neither"}
 
 
 def loop_of(params, series):
     """equivalent_linear of a case's series (which hold NEEDED: the run always records them,
     ``engineering.needed_outputs``), or None if the bearing never moved."""
     return equivalent_linear(params, series["base.displacement"], series["bearing.force"],
-                             series["bearing.dissipated_energy"])
+                             series["bearing.dissipated_energy"], series.get(VELOCITY))
 
 
 class LinearisationError(ValueError):

@@ -70,7 +70,7 @@ def needed_outputs():
     names = [o for o in SPECTRUM_LEVELS.values() if o]
     names += [output for _, output, _, _ in COEFFICIENTS] + [o for o, _ in DEFORMATIONS]
     # a nonlinear bearing's loop: its equivalent linear bearing and the modal table's k_eff
-    return list(dict.fromkeys(names + list(linearisation.NEEDED)))
+    return list(dict.fromkeys(names + list(linearisation.NEEDED) + [linearisation.VELOCITY]))
 
 
 def extremes(times, y):
@@ -199,8 +199,8 @@ def equivalent_linear_entries(scenario, out_dir, result, summary):
                 entry = {"law": linearisation.laws.law_of(case.params).name,
                          "note": "the bearing did not move (x_b = 0 throughout): no loop"}
             else:
-                window = entry.pop("loop_window_s_index")
-                entry["loop_window_s"] = [float(result.times[i]) for i in window]
+                window = entry.pop("peak_cycle_window_s_index")
+                entry["peak_cycle_window_s"] = [float(result.times[i]) for i in window]
             summary["cases"][case.name]["equivalent_linear"] = entry
     if not isolated or not all(o in scenario.outputs for o in linearisation.NEEDED):
         return []  # the loops are drawn when the scenario records what they show

@@ -161,6 +161,7 @@ def render(summary, folder):
     if any("peaks" in c for c in summary["cases"].values()):
         parts += _peaks(summary, units)
         parts += _engineering(summary, units)
+        parts += _equivalent_linear(summary, units)
         parts += _spectra(summary, folder, units)
         parts += _time_histories(summary, folder)
     if any("transmissibility_max_error" in c for c in summary["cases"].values()):
@@ -343,6 +344,39 @@ def _engineering(summary, units):
             parts += [f"<h3>{_e(cname)}</h3>",
                       _table(header, rows, numeric=set(range(1, len(header))))]
     return parts
+
+
+def _equivalent_linear(summary, units):
+    """Every nonlinear case's equivalent linear bearing (summary.json ``equivalent_linear``):
+    the design beta_eff (the law's loop at D, eq. 17.8-2) as the headline, the record's
+    peak-cycle ratio beside it under its own name."""
+    rows = []
+    for cname, c in summary["cases"].items():
+        eq = c.get("equivalent_linear")
+        if not eq or "effective_stiffness_N_m" not in eq:
+            continue
+        d = (abs(eq["max_displacement_m"]) + abs(eq["min_displacement_m"])) / 2
+        rows.append([cname, eq["law"], _q(units, d, "m"),
+                     Raw(f"{_q(units, eq['force_at_max_N'], 'N')} / "
+                         f"{_q(units, eq['force_at_min_N'], 'N')}"),
+                     _sci(f"{eq['effective_stiffness_N_m']:.4g}"),
+                     f"{eq['effective_period_s']:.3g}", f"{eq['effective_damping']:.3f}",
+                     f"{eq['peak_cycle_damping']:.3f}"])
+    if not rows:
+        return []
+    header = ["case", "law", "D = (|D+| + |D−|)/2", "F+ / F− at D+ / D−", "k_eff [N/m]",
+              "T_eff [s]", "β_eff (design, at D)", "record's peak cycle"]
+    return ["<h2>Equivalent linear bearing (ASCE 7-16 ch. 17)</h2>",
+            _table(header, rows, numeric=set(range(2, len(header)))),
+            '<p class="note">k<sub>eff</sub> = (|F+| + |F−|)/(|D+| + |D−|) (eq. 17.8-1), '
+            "F± the bearing's force without c<sub>b</sub>v<sub>b</sub> as it arrives at D±; "
+            "T<sub>eff</sub> = 2π√(W/(g k<sub>eff</sub>)), superstructure rigid. β<sub>eff</sub> "
+            "is the design value: eq. 17.8-2 for the law's own loop at D (4Q<sub>d</sub>(D − "
+            "D<sub>y</sub>) over 2π k<sub>eff</sub> D², Bouc–Wen its steady cycle), viscous "
+            "c<sub>b</sub> not included. The last column is not a code value: the energy of "
+            "the record's one cycle through the peak over (π/2) k<sub>eff</sub> (|D+| + "
+            "|D−|)² of the whole record (eqs. 17.8-1/2 are prototype-test formulas at one "
+            "amplitude; a record has no one cycle).</p>"]
 
 
 def _spectra(summary, folder, units):

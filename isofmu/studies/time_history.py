@@ -200,6 +200,26 @@ def table_lines(summary):
         for o, pk in c["peaks"].items():
             lines.append(f"{cname:24s} {o:26s} {shown.convert(pk['peak'], pk['unit']):12.5g} "
                          f"{shown.unit(pk['unit']):6s} {pk['time_s']:8.2f}")
+    lines += equivalent_linear_lines(summary)
+    return lines
+
+
+def equivalent_linear_lines(summary):
+    """A nonlinear case's equivalent linear bearing (ASCE 7-16 ch. 17, summary.json's
+    ``equivalent_linear``): the design beta_eff at D first, the record's peak-cycle ratio
+    named as what it is."""
+    lines = []
+    for cname, c in summary["cases"].items():
+        eq = c.get("equivalent_linear")
+        if not eq or "effective_stiffness_N_m" not in eq:
+            continue
+        d = (abs(eq["max_displacement_m"]) + abs(eq["min_displacement_m"])) / 2
+        lines.append(f"{cname}: equivalent linear bearing (ASCE 7-16 ch. 17) at D = {d:.4g} m: "
+                     f"k_eff = {eq['effective_stiffness_N_m']:.4g} N/m, T_eff = "
+                     f"{eq['effective_period_s']:.3g} s, beta_eff = "
+                     f"{eq['effective_damping']:.3f} (the law's loop at D, eq. 17.8-2; the "
+                     f"record's cycle through the peak over its (|D+| + |D-|)^2: "
+                     f"{eq['peak_cycle_damping']:.3f})")
     return lines
 
 

@@ -467,3 +467,72 @@ def test_a_diverging_bouc_wen_set_is_not_blamed_on_friction(command, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err, err
     assert "friction" not in err and "bouc_wen_beta" in err and "-10" in err, err
+
+
+def test_the_headline_damping_is_the_design_value_and_forces_are_taken_at_the_peaks():
+    """Issue 20 (17). A bilinear bearing (k_1 = 2.546e7 N/m, alpha = 0.1, F_y = 2.196e5 N,
+    c_b = 1e6 N s/m) driven 0 -> +0.1 -> -0.1 -> 0 m in steps of 0.025 m, 0.05 s each
+    (v_b = +-0.5 m/s between the reversals, 0 at them). By hand: D_y = F_y/k_1 = 8.6253e-3 m,
+    Q = (1 - alpha) F_y = 1.9764e5 N, the loop's corners F(+-0.1) = +-(alpha k_1 0.1 + Q)
+    = +-4.5224e5 N; the dashpot adds c_b v_b = 5e5 N mid-stroke, so the record's extreme force
+    (alpha k_1 0.075 + Q + 5e5 = 8.8860e5 N) is not F+. k_eff = 2 * 4.5224e5 / 0.2 =
+    4.5224e6 N/m; the design beta at D = 0.1 m: 4 Q (D - D_y) / (2 pi k_eff D^2) =
+    4 * 1.9764e5 * 0.0913747 / (2 pi * 4.5224e6 * 0.01) = 0.25422. Before: k_eff took the
+    extreme forces (8.9e6 N/m) and the headline was the peak cycle's energy over
+    (pi/2) k_eff (2 D)^2 (0 here: no energy recorded)."""
+    from isofmu.analysis.linearisation import equivalent_linear
+    law = dict(LEAD_RUBBER, **{"bearing.damping": 1.0e6})
+    k1, alpha, fy, cb = 2.546e7, 0.1, 2.196e5, 1.0e6
+    x = np.array([0, .025, .05, .075, .1, .075, .05, .025, 0, -.025, -.05, -.075, -.1,
+                  -.075, -.05, -.025, 0])
+    v = np.array([0.5] * 4 + [0] + [-0.5] * 7 + [0] + [0.5] * 4)
+    v[0] = 0.0
+    # the EPP element of the bilinear law by hand: k_p = (1 - alpha) k_1, F_p = Q
+    k_p, q = (1 - alpha) * k1, (1 - alpha) * fy
+    f_p, hyst = 0.0, []
+    for i, xi in enumerate(x):
+        if i:
+            f_p = min(q, max(-q, f_p + k_p * (xi - x[i - 1])))
+        hyst.append(alpha * k1 * xi + f_p)
+    force = np.array(hyst) + cb * v
+    assert force.max() == pytest.approx(alpha * k1 * 0.075 + q + 5e5)
+    energy = np.zeros_like(x)  # (not what this test checks)
+    eq = equivalent_linear(params(**law), x, force, energy, v)
+    assert eq["force_at_max_N"] == pytest.approx(4.5224e5, rel=1e-12)
+    assert eq["force_at_min_N"] == pytest.approx(-4.5224e5, rel=1e-12)
+    assert eq["effective_stiffness_N_m"] == pytest.approx(4.5224e6, rel=1e-12)
+    beta = 4 * 1.9764e5 * (0.1 - 2.196e5 / 2.546e7) / (2 * math.pi * 4.5224e6 * 0.01)
+    assert beta == pytest.approx(0.25422, abs=1e-5)
+    assert eq["effective_damping"] == pytest.approx(beta, rel=1e-12)
+    assert eq["ideal_effective_damping"] == eq["effective_damping"]
+    assert eq["peak_cycle_damping"] == 0.0  # no energy recorded: named, not the headline
+    assert "not a code value" in eq["definition"]
+
+
+def test_the_run_table_and_report_give_the_design_damping_first(tmp_path, capsys):
+    """Issue 20 (17): the terminal table and report.html give beta_eff = the law's loop at
+    D = (|D+| + |D-|)/2 (eq. 17.8-2, by hand from Q, D_y, k_2 of LEAD_RUBBER) and name the
+    record's peak-cycle ratio as what it is. Before: neither said anything of beta_eff but
+    summary.json, whose effective_damping was the peak-cycle ratio."""
+    text = RUN.format(stop=6.0, outputs='["base.displacement"]')
+    text += '[[case]]\nname = "lead-rubber"\n' + "".join(
+        f'"{k}" = {v}\n' for k, v in LEAD_RUBBER.items())
+    out = tmp_path / "out"
+    assert isofmu_run(write_scenario(tmp_path, text), "--out", out) == 0
+    shown = capsys.readouterr().out
+    eq = json.loads((out / "summary.json").read_text())["cases"]["lead-rubber"][
+        "equivalent_linear"]
+    d = (abs(eq["max_displacement_m"]) + abs(eq["min_displacement_m"])) / 2
+    q, k_2, d_y = 0.9 * 2.196e5, 0.1 * 2.546e7, 2.196e5 / 2.546e7
+    beta = 2 * q * (d - d_y) / (math.pi * d * (k_2 * d + q))  # 4Q(D-D_y)/(2 pi k_eff D^2)
+    assert eq["effective_damping"] == pytest.approx(beta, rel=1e-12)
+    assert eq["peak_cycle_damping"] < beta
+    line = next(x for x in shown.splitlines() if x.startswith("lead-rubber: equivalent linear"))
+    assert f"beta_eff = {beta:.3f} (the law's loop at D" in line, line
+    assert f"the record's cycle through the peak over its (|D+| + |D-|)^2: " \
+           f"{eq['peak_cycle_damping']:.3f})" in line, line
+    report = (out / "report.html").read_text()
+    assert "<h2>Equivalent linear bearing (ASCE 7-16 ch. 17)</h2>" in report
+    assert f'<td class="n">{beta:.3f}</td><td class="n">{eq["peak_cycle_damping"]:.3f}</td>' \
+        in report
+    assert "β_eff (design, at D)" in report and "not a code value" in report
