@@ -13,6 +13,7 @@ import base64
 import html
 import json
 import math
+import os
 from pathlib import Path
 
 from .. import __version__
@@ -153,7 +154,8 @@ def render(summary, folder):
     title = summary.get("description") or summary["scenario"]
     parts = [f"<h1>{_e(title)}</h1>",
              f'<p class="sub">isofmu {_e(__version__)} report of scenario '
-             f"<code>{_e(summary['scenario'])}</code> ({_e(summary.get('file', ''))})</p>"]
+             f"<code>{_e(summary['scenario'])}</code> "
+             f"({_e(_relative(summary, summary.get('file', '')))})</p>"]
     parts += _scenario(summary)
     if "ground_motion" in summary:
         parts += _ground_motion(summary, folder, units)
@@ -183,7 +185,7 @@ def _scenario(summary):
     fmu = summary.get("fmu", {})
     sim = summary.get("simulation", {})
     pairs = [("scenario", summary["scenario"]), ("description", summary.get("description", "")),
-             ("file", summary.get("file", "")),
+             ("file", _relative(summary, summary.get("file", ""))),
              ("FMU", f"{fmu.get('model_name', '')} {fmu.get('version', '')} "
                      f"(GUID {fmu.get('guid', '')})")]
     if sim:
@@ -200,6 +202,23 @@ def _scenario(summary):
             _table(["case", "model", "integrator", "parameters changed from Table 22.2"], rows)]
 
 
+def _relative(summary, path, text=False):
+    """A file as the page names it: relative to the scenario's folder (a report is sent to
+    people; the absolute paths of the machine it ran on are not theirs to read, issue 20);
+    the name alone where no relative path exists (another drive, or a scenario named relative
+    to a folder the report does not know). ``text``: ``path`` may be a description (a synthetic
+    motion's source), kept unless it is an absolute path."""
+    path, scenario = str(path), str(summary.get("file", ""))
+    if not path or (text and not os.path.isabs(path)):
+        return path
+    if os.path.isabs(path) != os.path.isabs(scenario or "."):
+        return os.path.basename(path) if os.path.isabs(path) else path
+    try:
+        return Path(os.path.relpath(path, os.path.dirname(scenario) or ".")).as_posix()
+    except ValueError:
+        return os.path.basename(path)
+
+
 def _toml(value):
     """A parameter value as the scenario file writes it (true, 0.05, 3000)."""
     if isinstance(value, bool):
@@ -212,12 +231,12 @@ def _ground_motion(summary, folder, units):
     rec = g.get("record") or {}
     pairs = [("record", record_title(g))]
     if rec:
-        pairs += [("file", f"{rec['file']} ({rec['unit']}, dt {rec['dt_s']:g} s, "
+        pairs += [("file", f"{_relative(summary, rec['file'])} ({rec['unit']}, dt {rec['dt_s']:g} s, "
                            f"{rec['npts']} points)"),
                   ("PGA of the file", Raw(f"{_q(units, rec['pga_m_s2'], 'm/s2')} at "
                                           f"{rec['pga_time_s']:.2f} s"))]
     else:
-        pairs.append(("source", g.get("source", "")))
+        pairs.append(("source", _relative(summary, g.get("source", ""), text=True)))
     pairs += [("as run", pga_text(g, units)),
               ("scale factor", number(g.get("scale_factor", 1.0))),
               ("duration, dt", f"{g['duration_s']:g} s, dt {g['dt_s']:g} s, "

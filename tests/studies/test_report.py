@@ -311,3 +311,18 @@ def test_the_engineering_quantities_are_the_references(run, elcentro_scaled):
             lo.endswith(f"at {t[np.argmin(series)]:.2f} s"), name
         ratio = np.max(np.abs(series)) / np.max(np.abs(refs[True][name]))
         assert value(rows[name][2]) == pytest.approx(ratio, abs=1e-3), name
+
+
+def test_the_report_names_files_relative_to_the_scenario(run):
+    """Issue 20 (18): before, report.html gave the absolute paths of the machine it ran on
+    (the scenario file, the record); a report sent to a client names them relative to the
+    scenario: the shipped scenario is scenarios/<name>.toml, its record records/<name>.csv."""
+    from helpers import ROOT
+    out, summary = run
+    text = (out / "report.html").read_text("utf-8")
+    assert str(ROOT) not in text and ROOT.as_posix() not in text
+    assert summary["file"] == str(ELCENTRO_SCENARIO) and ELCENTRO_SCENARIO.is_absolute()
+    files = [r[1] for t in Page(text).tables for r in t if len(r) == 2 and r[0] == "file"]
+    assert files[0] == "elcentro_isolated_vs_fixed.toml", files
+    assert files[1].startswith("../records/elcentro_1940_ns.csv (m/s2, dt 0.02 s"), files
+    assert f"({ELCENTRO_SCENARIO.name})</p>" in text
