@@ -56,3 +56,32 @@ def test_bearing_scenario_meets_its_bounds_and_reports_equivalent_linear_propert
         assert math.isclose(eq["effective_damping"], 2 / math.pi * ideal / (k_law * span**2),
                             rel_tol=1e-9)
         assert eq["residual_displacement_m"] == x[-1]
+
+
+def test_the_pendulums_bounds_are_a_near_rigid_opensees_reference():
+    """Issue 20 (18): the friction pendulum's bounds were +-0.5 % around OpenSees with a 0.01 mm
+    stick (ElasticPP slip displacement 1e-5 m: 1.25155 m/s2), not a converged reference of the
+    FMU's rigid stick. Recomputed here: OpenSeesPy's ElasticPP with a 1e-7 m slip, Newmark at
+    0.0004 s recorded every 0.02 s (the scenario's comment: 0.0001 s, which agrees to 4e-5);
+    each bound is the reference -+0.5 % to 2e-4."""
+    import tomllib
+    from bearing_reference import opensees_bearing_response
+    from helpers import ELCENTRO
+    from isofmu.analysis.model import parameters
+    data = np.genfromtxt(ELCENTRO, delimiter=",", names=True)
+    a = data["accel_m_s2"] * 3.4155 / 3.417  # the scenario's scale_to_pga, El Centro's PGA
+    p = parameters({"bearing.model": 4, "bearing.friction_coefficient": 0.05,
+                    "bearing.radius": 1.5523, "bearing.damping": 0.0, "integrator": 2})
+    W = (p["equipment.mass"] + p["structure.mass"] + p["base.mass"]) * G
+    p["bearing.stick_stiffness"] = 0.05 * W / 1e-7
+    _, x, acc, _ = opensees_bearing_response(p, None, list(a), 0.02, 0.0004, 50)
+    ref = {"equipment.acceleration": np.abs(acc[:, 0]).max(),
+           "structure.acceleration": np.abs(acc[:, 1]).max(),
+           "base.displacement": np.abs(x[:, 2]).max()}
+    expects = [e for e in tomllib.loads((SCENARIOS / "elcentro_bearings.toml").read_text())
+               ["expect"] if e["case"] == "friction pendulum" and "min" in e]
+    assert sorted(e["output"] for e in expects) == sorted(ref)
+    for e in expects:
+        r = ref[e["output"]]
+        assert math.isclose(e["min"], 0.995 * r, rel_tol=2e-4), (e, r)
+        assert math.isclose(e["max"], 1.005 * r, rel_tol=2e-4), (e, r)
