@@ -231,7 +231,8 @@ def _ground_motion(summary, folder, units):
     rec = g.get("record") or {}
     pairs = [("record", record_title(g))]
     if rec:
-        pairs += [("file", f"{_relative(summary, rec['file'])} ({rec['unit']}, dt {rec['dt_s']:g} s, "
+        pairs += [("file", f"{_relative(summary, rec['file'])} ({rec['unit']}, "
+                           f"dt {rec['dt_s']:g} s, "
                            f"{rec['npts']} points)"),
                   ("PGA of the file", Raw(f"{_q(units, rec['pga_m_s2'], 'm/s2')} at "
                                           f"{rec['pga_time_s']:.2f} s"))]
@@ -389,8 +390,8 @@ def _equivalent_linear(summary, units):
             _table(header, rows, numeric=set(range(2, len(header)))),
             '<p class="note">k<sub>eff</sub> = (|F+| + |F−|)/(|D+| + |D−|) (eq. 17.8-1), '
             "F± the bearing's force without c<sub>b</sub>v<sub>b</sub> as it arrives at D±; "
-            "T<sub>eff</sub> = 2π√(W/(g k<sub>eff</sub>)), superstructure rigid. β<sub>eff</sub> "
-            "is the design value: eq. 17.8-2 for the law's own loop at D (4Q<sub>d</sub>(D − "
+            "T<sub>eff</sub> = 2π√(W/(g k<sub>eff</sub>)), superstructure rigid. "
+            "β<sub>eff</sub> is the design value: eq. 17.8-2 for the law's own loop at D (4Q<sub>d</sub>(D − "
             "D<sub>y</sub>) over 2π k<sub>eff</sub> D², Bouc–Wen its steady cycle), viscous "
             "c<sub>b</sub> not included. The last column is not a code value: the energy of "
             "the record's one cycle through the peak over (π/2) k<sub>eff</sub> (|D+| + "

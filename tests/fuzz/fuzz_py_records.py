@@ -16,7 +16,9 @@ import numpy as np
 with atheris.instrument_imports(include=["isofmu"]):  # our code's coverage, not numpy's
     from isofmu.inputs.records import RecordError, read_record
 
-FOLDER = tempfile.mkdtemp(prefix="fuzz_records_")
+#: where the target writes its files: PY_FUZZ_WORKDIR (the tests give a fresh folder; libFuzzer
+#: exits without running atexit, so a temporary folder of its own would stay behind)
+FOLDER = os.environ.get("PY_FUZZ_WORKDIR") or tempfile.mkdtemp(prefix="fuzz_records_")
 #: the reader by the first byte: (file suffix, format, dt, units)
 READERS = [(".csv", None, None, None), (".at2", None, None, None), (".txt", "column", 0.01, "g"),
            (".csv", "csv", None, "cm/s2"), (".dat", "at2", None, None),

@@ -9,6 +9,7 @@ tests/inputs/test_records.py holds as regressions (the megabyte lines that backt
 hand). atheris is a test dependency (pyproject's test extra): without it this module fails."""
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -37,10 +38,17 @@ def _corpus(tmp_path, target):
     return corpus
 
 
+def _env(tmp_path):
+    """The environment of a target's process: its files in a fresh folder under tmp_path."""
+    work = tmp_path / "work"
+    work.mkdir(exist_ok=True)
+    return dict(os.environ, PY_FUZZ_WORKDIR=str(work))
+
+
 def _fuzz(tmp_path, target, *args):
     return subprocess.run([sys.executable, str(HERE / f"fuzz_py_{target}.py"), *args,
                            f"-artifact_prefix={tmp_path}/", "-timeout=20", "-rss_limit_mb=2048"],
-                          cwd=tmp_path, capture_output=True, text=True,
+                          cwd=tmp_path, capture_output=True, text=True, env=_env(tmp_path),
                           timeout=SECONDS + 120)
 
 
@@ -54,6 +62,25 @@ def test_the_seeds_pass(tmp_path, target):
         from isofmu.inputs.records import read_record
         assert read_record(SEEDS / "records" / "arleta_head.at2").metadata["npts"] == 10
         assert len(read_record(SEEDS / "records" / "elcentro_head.csv").accel) == 39
+    else:  # the shipped scenarios load in the target's folder (they reach every check)
+        shutil.rmtree(tmp_path / "work")
+        run = subprocess.run([sys.executable, "-c", LOAD_SEEDS, str(HERE / "fuzz_py_scenario.py"),
+                              *map(str, sorted(corpus.iterdir()))], capture_output=True,
+                             text=True, timeout=300, cwd=tmp_path, env=_env(tmp_path))
+        assert run.returncode == 0 and run.stdout.split() == ["loads"] * 5, \
+            (run.stdout, run.stderr[-2000:])
+
+
+LOAD_SEEDS = """
+import importlib.util, sys
+spec = importlib.util.spec_from_file_location("target", sys.argv[1])
+target = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(target)
+for seed in sys.argv[2:]:
+    target.SCENARIO.write_bytes(open(seed, "rb").read())
+    target.load(target.SCENARIO, warn=None)
+    print("loads")
+"""
 
 
 @pytest.mark.parametrize("target", ["records", "scenario"])
