@@ -72,7 +72,7 @@ def search_folders(path):
 def find_file(path, name):
     """A data file named in a scenario (``~`` expanded): as given if absolute, else the first
     of ``search_folders`` that holds it; None if none does."""
-    p = Path(name).expanduser()
+    p = Path(os.path.expanduser(name))  # (Path.expanduser raises for "~nosuchuser/...")
     if p.is_absolute() or "\0" in name:  # NUL: no file can have it; the reader says so
         return p if p.is_absolute() else path.parent / p
     for base in search_folders(path):
@@ -243,7 +243,9 @@ def _suite_files(chk, table, where):
 
 def _glob(scenario_path, entry):
     """[(path, as matched)] of one ``records`` entry (files only, sorted), or None."""
-    pattern = str(Path(entry).expanduser())
+    # os.path's: "~nosuchuser/*.csv" stays as written (then matches no file); Path.expanduser
+    # raised RuntimeError, a traceback (found by tests/fuzz/fuzz_py_scenario.py)
+    pattern = os.path.expanduser(entry)
     absolute = Path(pattern).is_absolute()
     for base in [None] if absolute else search_folders(scenario_path):
         try:

@@ -4,9 +4,9 @@ seeded with real files (seeds_python/: heads of El Centro and a PEER AT2 with it
 ends, the shipped scenarios), each run for PY_FUZZ_SECONDS (default 25 s) in a child process.
 A failure is any uncaught exception other than the documented one-line RecordError /
 ScenarioError, a multi-line or unbounded message, a non-finite record, or an input that takes
-longer than 20 s (libFuzzer's -timeout: a hang). Nothing found so far beyond what
-tests/inputs/test_records.py holds as regressions (the megabyte lines that backtracked, found by
-hand). atheris is a test dependency (pyproject's test extra): without it this module fails."""
+longer than 20 s (libFuzzer's -timeout: a hang). What they found is replayed from
+regressions_python/ (a "~user" of no user in a glob: a traceback); the megabyte lines that
+backtracked, found by hand, are in tests/inputs/test_records.py. atheris is a test dependency (pyproject's test extra): without it this module fails."""
 
 import os
 import shutil
@@ -81,6 +81,19 @@ for seed in sys.argv[2:]:
     target.load(target.SCENARIO, warn=None)
     print("loads")
 """
+
+
+@pytest.mark.parametrize("target", ["records", "scenario"])
+def test_what_the_fuzzers_found_stays_fixed(tmp_path, target):
+    """regressions_python/<target>-*: the inputs the fuzzers failed on, replayed (scenario-
+    tilde-user-glob.toml: "~records/..." raised pathlib's RuntimeError, a traceback; its
+    one-line answer is held in tests/inputs/test_records.py)."""
+    found = sorted((HERE / "regressions_python").glob(f"{target}-*"))
+    if target == "scenario":
+        assert found  # (the records fuzzer has found nothing yet)
+    if found:
+        run = _fuzz(tmp_path, target, *map(str, found))
+        assert run.returncode == 0, run.stderr[-3000:]
 
 
 @pytest.mark.parametrize("target", ["records", "scenario"])

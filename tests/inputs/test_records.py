@@ -308,3 +308,21 @@ def test_a_megabyte_quantity_in_a_scenario_is_refused_at_once(tmp_path):
                          text=True, timeout=30)
     assert run.returncode == 0, run.stderr[-2000:]
     assert "expected a number (m/s2) or a number and a unit" in run.stdout, run.stdout[:2000]
+
+
+@pytest.mark.parametrize("key,entry", [("records", '["~nosuchuser/suite/*.csv"]'),
+                                       ("records", '["~nosuchuser/x.csv"]'),
+                                       ("record", '"~nosuchuser/x.csv"')])
+def test_a_tilde_of_no_user_is_a_missing_file(tmp_path, key, entry):
+    """Found by the atheris scenario fuzzer (tests/fuzz/regressions_python): before, "~records/
+    suite_kt/*.csv" ended in RuntimeError "Could not determine home directory" (pathlib's
+    expanduser of a user that does not exist), a traceback. Now the name stays as written and
+    is not found, in one line."""
+    from isofmu.inputs.scenario import ScenarioError, load
+    p = tmp_path / "s.toml"
+    p.write_text(f'[scenario]\nname = "s"\n[ground_motion]\n{key} = {entry}\n'
+                 + ('units = "g"\ndt = 0.01\n' if key == "record" else ""))
+    with pytest.raises(ScenarioError) as err:
+        load(p, warn=None)
+    assert "\n" not in str(err.value) and ("no such file" in str(err.value)
+                                           or "matches no file" in str(err.value)), err.value
