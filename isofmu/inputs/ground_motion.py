@@ -4,8 +4,10 @@ PGA, a PSa at a period), or a suite of record files and globs, each prepared the
 sampled for the ``[simulation]`` step (``run_length``). Every problem is one ScenarioError line
 naming the file, key and value."""
 
+import fnmatch
 import glob
 import math
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,6 +56,11 @@ COMMON_MOTION_KEYS = {"type", "scale", "scale_to_pga", "scale_to_sa", "start", "
 #: scenario file holds in memory comfortably (every record is read before anything runs).
 MAX_RECORDS = 10_000
 SA_KEYS = {"period", "value", "damping"}
+#: a scale factor (scale_to_pga, scale_to_sa) outside these is warned about: a record scaled
+#: more than 4x (or to less than a quarter) keeps the duration and frequency content of an
+#: earthquake of another size, which practice avoids (factors of 1/4 .. 4, e.g. Bommer and
+#: Acevedo 2004); a 2-sample record scaled to PSa got 2435 silently (issue 20)
+PLAUSIBLE_SCALE = (0.25, 4.0)
 
 
 def search_folders(path):
@@ -65,7 +72,7 @@ def search_folders(path):
 def find_file(path, name):
     """A data file named in a scenario (``~`` expanded): as given if absolute, else the first
     of ``search_folders`` that holds it; None if none does."""
-    p = Path(name).expanduser()
+    p = Path(os.path.expanduser(name))  # (Path.expanduser raises for "~nosuchuser/...")
     if p.is_absolute() or "\0" in name:  # NUL: no file can have it; the reader says so
         return p if p.is_absolute() else path.parent / p
     for base in search_folders(path):
@@ -236,12 +243,16 @@ def _suite_files(chk, table, where):
 
 def _glob(scenario_path, entry):
     """[(path, as matched)] of one ``records`` entry (files only, sorted), or None."""
-    pattern = str(Path(entry).expanduser())
+    # os.path's: "~nosuchuser/*.csv" stays as written (then matches no file); Path.expanduser
+    # raised RuntimeError, a traceback (found by tests/fuzz/fuzz_py_scenario.py)
+    pattern = os.path.expanduser(entry)
     absolute = Path(pattern).is_absolute()
     for base in [None] if absolute else search_folders(scenario_path):
         try:
-            if glob.has_magic(pattern):
-                found = glob.glob(pattern, root_dir=base, recursive=True)
+            if "**" in Path(pattern).parts:
+                found = _recursive_glob(base, pattern)
+            elif glob.has_magic(pattern):
+                found = glob.glob(pattern, root_dir=base)
             else:
                 found = [pattern] if (Path(base or "") / pattern).exists() else []
         except (OSError, ValueError):  # a name too long, an unreadable folder
@@ -251,6 +262,56 @@ def _glob(scenario_path, entry):
         if hits:
             return hits
     return None
+
+
+def _recursive_glob(base, pattern):
+    """glob.glob(pattern, root_dir=base, recursive=True), each real folder entered once per
+    ``**``: glob follows a link back to a parent until the path is 40 levels deep (issue 20: the
+    suite named a record by that path), and two such links give 2^40 paths (a hang)."""
+    parts = Path(pattern).parts
+    found, seen = [], set()
+
+    def match(prefix, i):
+        full = os.path.join(base or "", prefix) if prefix else (base or ".")
+        if i == len(parts):
+            found.append(prefix)
+            return
+        part = parts[i]
+        if part == "**":
+            try:
+                st = os.stat(full)
+            except OSError:
+                return
+            if (i, st.st_dev, st.st_ino) in seen:  # a link back to a folder already walked
+                return
+            seen.add((i, st.st_dev, st.st_ino))
+            match(prefix, i + 1)  # zero folders
+            for name in _listdir(full, folders=True):
+                match(os.path.join(prefix, name), i)
+        elif glob.has_magic(part):
+            for name in fnmatch.filter(_listdir(full, hidden=part.startswith(".")), part):
+                match(os.path.join(prefix, name), i + 1)
+        elif os.path.lexists(os.path.join(full, part)):
+            match(os.path.join(prefix, part), i + 1)
+
+    if parts and Path(pattern).is_absolute():
+        match(parts[0], 1)
+    else:
+        match("", 0)
+    return [f for f in found if f]
+
+
+def _listdir(folder, folders=False, hidden=False):
+    """The sorted names in ``folder`` (only its sub-folders if ``folders``), without hidden
+    ones unless ``hidden``, as glob lists them; [] if it cannot be listed."""
+    try:
+        names = sorted(os.listdir(folder))
+    except OSError:
+        return []
+    names = [n for n in names if hidden or not n.startswith(".")]
+    if folders:
+        names = [n for n in names if os.path.isdir(os.path.join(folder, n))]
+    return names
 
 
 def _record_info(rec):
@@ -333,7 +394,7 @@ def _windowed(chk, table, where, rec):
         raise chk.error(where, str(err)) from None
 
 
-_QUANTITY = re.compile(r"\s*([+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)\s*(.*?)\s*")
+_QUANTITY = re.compile(r"\s*([+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)\s*(.*?)\s*")
 
 
 def pga_target(chk, table, where, key="scale_to_pga"):
@@ -405,6 +466,9 @@ def _sa_target(chk, spec, where, cases):
         raise chk.error(f"{where} period = {period!r}", 'expected a period in s or "isolated"')
     else:
         period = chk.number(spec, where, "period", positive=True)
+    why = spectra.period_problem(period)
+    if why is not None:
+        raise chk.error(f"{where} period = {spec['period']!r}", why)
     target, _ = pga_target(chk, spec, where, "value")
     damping = chk.number(spec, where, "damping", 0.05, minimum=0.0)
     if damping >= 1.0:
@@ -433,9 +497,16 @@ def _scaled(chk, where, rec, rule):
             raise chk.error(at, "the motion is all zeros")
         factor = value / rec.pga
     elif kind == "sa":
-        psa = _spectral_acceleration(rec, sa["period_s"], sa["damping"])
+        period = sa["period_s"]
+        if rec.duration < period:  # a 2-sample record got a factor of 2435 (issue 20)
+            raise chk.error(at, f"the motion lasts {rec.duration:.4g} s, less than the period "
+                            f"{period:.4g} s it is scaled at: the oscillator does not finish "
+                            "one cycle within it, so its PSa measures the start of its "
+                            "response, not the motion; give a longer record or scale at a "
+                            "shorter period")
+        psa = _spectral_acceleration(rec, period, sa["damping"])
         if not psa > 0:
-            raise chk.error(at, f"the motion's PSa at {sa['period_s']:.4g} s is 0 (the motion "
+            raise chk.error(at, f"the motion's PSa at {period:.4g} s is 0 (the motion "
                             "is all zeros)")
         factor = value / psa
         spectral = dict(sa, record_sa_m_s2=psa)
@@ -444,6 +515,12 @@ def _scaled(chk, where, rec, rule):
     with np.errstate(all="ignore"):
         rec = rec.scaled(factor)
     _check_motion(chk, at, rec, " after scaling")
+    low, high = PLAUSIBLE_SCALE
+    if kind in ("pga", "sa") and not low <= factor <= high:
+        warning = (f"scale factor {factor:.4g} is outside {low:g} .. {high:g}: the record keeps "
+                   "the duration and frequency content of an earthquake of another size")
+        rec.warnings.append(f"{at}: {warning}")
+        rec.notes.append(warning)
     return rec, spectral
 
 

@@ -21,6 +21,7 @@ from ..results import engineering, figures, units
 from ..results.stats import SUITE_STATISTICS
 from . import motion
 from .checker import Checker, ScenarioError  # noqa: F401 (ScenarioError: the API)
+from .files import MissingFile, UnreadableFile, read_bytes
 from .ground_motion import (MAX_SAMPLES, SuiteRecord, ground_motion, run_length, scaling_text,
                             suite_motions)
 from .parameters import model_layer, resolve_parameters
@@ -107,6 +108,21 @@ SPECTRA_KEYS = {"damping", "periods", "broadening"}
 PERIOD_RANGE_KEYS = {"min", "max", "count"}
 
 
+def _period(chk, table, where, key, default=None):
+    """A period in s within spectra.PERIOD_LIMITS (why there: its comment)."""
+    value = chk.number(table, where, key, default, positive=True)
+    why = spectra.period_problem(value)
+    if why is not None:
+        raise chk.error(f"{where} {key} = {table.get(key, value)!r}", why)
+    return value
+
+
+def _short(values, n=6):
+    """A long list in a message: its first entries and how many there are."""
+    return repr(values) if len(values) <= n else f"[{', '.join(map(repr, values[:n]))}, ...] " \
+        f"({len(values)} entries)"
+
+
 def spectra_settings(chk, table):
     """[spectra]: damping = [0.05] (ratios in (0, 1)), periods = {min = 0.01, max = 10,
     count = 200} (log-spaced) or a list of periods in s, broadening = 0.15 (ASCE 4)."""
@@ -125,18 +141,20 @@ def spectra_settings(chk, table):
     if isinstance(periods, dict):
         pw = f"{where} periods"
         chk.keys(periods, pw, PERIOD_RANGE_KEYS)
-        lo = chk.number(periods, pw, "min", spectra.DEFAULT_PERIODS[0], positive=True)
-        hi = chk.number(periods, pw, "max", spectra.DEFAULT_PERIODS[1], positive=True)
+        lo = _period(chk, periods, pw, "min", spectra.DEFAULT_PERIODS[0])
+        hi = _period(chk, periods, pw, "max", spectra.DEFAULT_PERIODS[1])
         count = chk.integer(periods, pw, "count", spectra.DEFAULT_PERIODS[2], minimum=2,
-                            maximum=10_000)
+                            maximum=spectra.MAX_PERIODS)
         if hi <= lo:
             raise chk.error(f"{pw} max = {hi!r}", f"must be greater than min = {lo!r}")
         grid = spectra.default_periods(lo, hi, count)
     elif isinstance(periods, list) and periods:
-        grid = np.array([chk.number({"periods": v}, where, "periods", positive=True)
-                         for v in periods])
+        if len(periods) > spectra.MAX_PERIODS:
+            raise chk.error(f"{where} periods", f"{len(periods)} periods: at most "
+                            f"{spectra.MAX_PERIODS}")
+        grid = np.array([_period(chk, {"periods": v}, where, "periods") for v in periods])
         if np.any(np.diff(grid) <= 0):
-            raise chk.error(f"{where} periods = {periods!r}", "must increase")
+            raise chk.error(f"{where} periods = {_short(periods)}", "must increase")
     else:
         raise chk.error(f"{where} periods = {periods!r}", "expected {min, max, count} or a "
                         "non-empty list of periods in s")
@@ -218,13 +236,21 @@ def _load(path, data):
     return scenario
 
 
+#: a scenario file is a page of TOML; one beyond this is not one (issue 20: /dev/zero as the
+#: scenario was read until memory ran out)
+MAX_SCENARIO_BYTES = 4 * 2**20
+
+
 def _read_toml(path):
     try:
         # utf-8-sig: a BOM (Windows editors write one) is not TOML but means nothing
-        return tomllib.loads(path.read_text(encoding="utf-8-sig"))
-    except FileNotFoundError:
+        return tomllib.loads(read_bytes(path, MAX_SCENARIO_BYTES, "scenario file")
+                             .decode("utf-8-sig"))
+    except MissingFile:
         raise ScenarioError(f"{path}: no such scenario file") from None
-    except (OSError, UnicodeDecodeError) as err:
+    except UnreadableFile as err:
+        raise ScenarioError(f"{path}: {err}") from None
+    except UnicodeDecodeError as err:
         raise ScenarioError(f"{path}: cannot be read ({err})") from None
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: invalid TOML: {err}") from None

@@ -57,7 +57,7 @@ from .. import __version__, paths
 from ..fmu import structure_interface as interface
 from ..packaging.fmufile import model_description
 from ..packaging.model_description import value_text
-from ..results.output import atomic
+from ..results.output import atomic, lock
 
 SSP_NAME = "isolated_building.ssp"
 SSD_NAME = "SystemStructure.ssd"
@@ -222,7 +222,6 @@ def write_ssp(directory, source_fmu=None, structure_fmu=None, scale=None, flavou
     source_fmu = Path(source_fmu) if source_fmu else ensure_built(source)
     structure_fmu = Path(structure_fmu) if structure_fmu else ensure_built(structure)
     directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
     ssd = system_structure(source_fmu, structure_fmu, scale)
 
     def write(tmp):
@@ -230,7 +229,12 @@ def write_ssp(directory, source_fmu=None, structure_fmu=None, scale=None, flavou
             z.writestr(SSD_NAME, ssd)
             z.write(source_fmu, f"resources/{model_identifier(source_fmu)}.fmu")
             z.write(structure_fmu, f"resources/{model_identifier(structure_fmu)}.fmu")
-    return atomic(directory / SSP_NAME, write)
+    held = lock(directory, f"--out {directory}")  # the folder's lock, as every command's
+    try:
+        return atomic(directory / SSP_NAME, write)
+    finally:
+        if held is not None:
+            held.close()
 
 
 def read_ssd(ssp):

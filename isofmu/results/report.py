@@ -13,6 +13,7 @@ import base64
 import html
 import json
 import math
+import os
 from pathlib import Path
 
 from .. import __version__
@@ -62,12 +63,17 @@ def write(folder, summary=None):
 
 def regenerate(folder):
     """``isofmu report RESULTS_DIR``: report.html again from a results folder (its summary.json
-    and figures), listed among the folder's files; a report.html there that isofmu did not write
-    is refused (output.ForeignFiles)."""
+    and figures), listed among the folder's files, under the folder's lock (output.Busy); a
+    report.html there that isofmu did not write is refused (output.ForeignFiles)."""
     folder = Path(folder)
-    output.refuse_foreign(folder, [REPORT])
-    path = write(folder)
-    output.adopt(folder, REPORT)
+    lock = output.lock(folder)  # not while a run publishes there (issue 20)
+    try:
+        output.refuse_foreign(folder, [REPORT])
+        path = write(folder)
+        output.adopt(folder, REPORT)
+    finally:
+        if lock is not None:
+            lock.close()
     return path
 
 
@@ -149,7 +155,8 @@ def render(summary, folder):
     title = summary.get("description") or summary["scenario"]
     parts = [f"<h1>{_e(title)}</h1>",
              f'<p class="sub">isofmu {_e(__version__)} report of scenario '
-             f"<code>{_e(summary['scenario'])}</code> ({_e(summary.get('file', ''))})</p>"]
+             f"<code>{_e(summary['scenario'])}</code> "
+             f"({_e(_relative(summary, summary.get('file', '')))})</p>"]
     if summary.get("study") == "design":  # the design study's own steps (issue 22)
         return _page(title, parts + _design(summary, folder))
     if summary.get("study") == "ida":  # incremental dynamic analysis (issue 23)
@@ -161,6 +168,7 @@ def render(summary, folder):
     if any("peaks" in c for c in summary["cases"].values()):
         parts += _peaks(summary, units)
         parts += _engineering(summary, units)
+        parts += _equivalent_linear(summary, units)
         parts += _spectra(summary, folder, units)
         parts += _time_histories(summary, folder)
     if any("transmissibility_max_error" in c for c in summary["cases"].values()):
@@ -186,7 +194,7 @@ def _scenario(summary):
     fmu = summary.get("fmu", {})
     sim = summary.get("simulation", {})
     pairs = [("scenario", summary["scenario"]), ("description", summary.get("description", "")),
-             ("file", summary.get("file", "")),
+             ("file", _relative(summary, summary.get("file", ""))),
              ("FMU", f"{fmu.get('model_name', '')} {fmu.get('version', '')} "
                      f"(GUID {fmu.get('guid', '')})")]
     if sim:
@@ -203,6 +211,23 @@ def _scenario(summary):
             _table(["case", "model", "integrator", "parameters changed from Table 22.2"], rows)]
 
 
+def _relative(summary, path, text=False):
+    """A file as the page names it: relative to the scenario's folder (a report is sent to
+    people; the absolute paths of the machine it ran on are not theirs to read, issue 20);
+    the name alone where no relative path exists (another drive, or a scenario named relative
+    to a folder the report does not know). ``text``: ``path`` may be a description (a synthetic
+    motion's source), kept unless it is an absolute path."""
+    path, scenario = str(path), str(summary.get("file", ""))
+    if not path or (text and not os.path.isabs(path)):
+        return path
+    if os.path.isabs(path) != os.path.isabs(scenario or "."):
+        return os.path.basename(path) if os.path.isabs(path) else path
+    try:
+        return Path(os.path.relpath(path, os.path.dirname(scenario) or ".")).as_posix()
+    except ValueError:
+        return os.path.basename(path)
+
+
 def _toml(value):
     """A parameter value as the scenario file writes it (true, 0.05, 3000)."""
     if isinstance(value, bool):
@@ -215,12 +240,13 @@ def _ground_motion(summary, folder, units):
     rec = g.get("record") or {}
     pairs = [("record", record_title(g))]
     if rec:
-        pairs += [("file", f"{rec['file']} ({rec['unit']}, dt {rec['dt_s']:g} s, "
+        pairs += [("file", f"{_relative(summary, rec['file'])} ({rec['unit']}, "
+                           f"dt {rec['dt_s']:g} s, "
                            f"{rec['npts']} points)"),
                   ("PGA of the file", Raw(f"{_q(units, rec['pga_m_s2'], 'm/s2')} at "
                                           f"{rec['pga_time_s']:.2f} s"))]
     else:
-        pairs.append(("source", g.get("source", "")))
+        pairs.append(("source", _relative(summary, g.get("source", ""), text=True)))
     pairs += [("as run", pga_text(g, units)),
               ("scale factor", number(g.get("scale_factor", 1.0))),
               ("duration, dt", f"{g['duration_s']:g} s, dt {g['dt_s']:g} s, "
@@ -347,6 +373,39 @@ def _engineering(summary, units):
             parts += [f"<h3>{_e(cname)}</h3>",
                       _table(header, rows, numeric=set(range(1, len(header))))]
     return parts
+
+
+def _equivalent_linear(summary, units):
+    """Every nonlinear case's equivalent linear bearing (summary.json ``equivalent_linear``):
+    the design beta_eff (the law's loop at D, eq. 17.8-2) as the headline, the record's
+    peak-cycle ratio beside it under its own name."""
+    rows = []
+    for cname, c in summary["cases"].items():
+        eq = c.get("equivalent_linear")
+        if not eq or "effective_stiffness_N_m" not in eq:
+            continue
+        d = (abs(eq["max_displacement_m"]) + abs(eq["min_displacement_m"])) / 2
+        rows.append([cname, eq["law"], _q(units, d, "m"),
+                     Raw(f"{_q(units, eq['force_at_max_N'], 'N')} / "
+                         f"{_q(units, eq['force_at_min_N'], 'N')}"),
+                     _sci(f"{eq['effective_stiffness_N_m']:.4g}"),
+                     f"{eq['effective_period_s']:.3g}", f"{eq['effective_damping']:.3f}",
+                     f"{eq['peak_cycle_damping']:.3f}"])
+    if not rows:
+        return []
+    header = ["case", "law", "D = (|D+| + |D−|)/2", "F+ / F− at D+ / D−", "k_eff [N/m]",
+              "T_eff [s]", "β_eff (design, at D)", "record's peak cycle"]
+    return ["<h2>Equivalent linear bearing (ASCE 7-16 ch. 17)</h2>",
+            _table(header, rows, numeric=set(range(2, len(header)))),
+            '<p class="note">k<sub>eff</sub> = (|F+| + |F−|)/(|D+| + |D−|) (eq. 17.8-1), '
+            "F± the bearing's force without c<sub>b</sub>v<sub>b</sub> as it arrives at D±; "
+            "T<sub>eff</sub> = 2π√(W/(g k<sub>eff</sub>)), superstructure rigid. "
+            "β<sub>eff</sub> is the design value: eq. 17.8-2 for the law's own loop at D (4Q<sub>d</sub>(D − "
+            "D<sub>y</sub>) over 2π k<sub>eff</sub> D², Bouc–Wen its steady cycle), viscous "
+            "c<sub>b</sub> not included. The last column is not a code value: the energy of "
+            "the record's one cycle through the peak over (π/2) k<sub>eff</sub> (|D+| + "
+            "|D−|)² of the whole record (eqs. 17.8-1/2 are prototype-test formulas at one "
+            "amplitude; a record has no one cycle).</p>"]
 
 
 def _spectra(summary, folder, units):

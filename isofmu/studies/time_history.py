@@ -3,6 +3,7 @@ scenario's ground motion; one CSV per case, the peaks in summary.json, the figur
 (``isofmu.results.figures``), and the terminal table of peaks."""
 
 import sys
+import unicodedata
 
 import numpy as np
 
@@ -39,12 +40,24 @@ def csv_stems(scenario, case):
 
 def check(scenario):
     """Refuse, before anything runs, cases whose names give the same CSV file name (also
-    through the spectra files: a case "spectra_x" and a case "x")."""
+    through the spectra files: a case "spectra_x" and a case "x"), or names that differ only in
+    letter case or Unicode normalisation ("Case.csv", "case.csv"): one file on the
+    case-insensitive file systems of macOS and Windows (issue 20)."""
     names = [stem for c in scenario.cases for stem in csv_stems(scenario, c)]
     if len(set(names)) < len(names):
         clash = next(n for n in names if names.count(n) > 1)
         raise ScenarioError(f"{scenario.path}: [[case]] names map to the same file name "
                             f"{clash}.csv; rename one of them")
+    seen = {}
+    for stem in names:
+        # simple (one-to-one) upper case, as NTFS compares names: "ß" stays, "é" is "É"
+        key = "".join(u if len(u := c.upper()) == 1 else c
+                      for c in unicodedata.normalize("NFC", stem))
+        if key in seen:
+            raise ScenarioError(f"{scenario.path}: [[case]] names give the files {seen[key]}.csv "
+                                f"and {stem}.csv, which differ only in letter case (one file "
+                                "on macOS and Windows); rename one of them")
+        seen[key] = stem
 
 
 class Result:
@@ -187,6 +200,26 @@ def table_lines(summary):
         for o, pk in c["peaks"].items():
             lines.append(f"{cname:24s} {o:26s} {shown.convert(pk['peak'], pk['unit']):12.5g} "
                          f"{shown.unit(pk['unit']):6s} {pk['time_s']:8.2f}")
+    lines += equivalent_linear_lines(summary)
+    return lines
+
+
+def equivalent_linear_lines(summary):
+    """A nonlinear case's equivalent linear bearing (ASCE 7-16 ch. 17, summary.json's
+    ``equivalent_linear``): the design beta_eff at D first, the record's peak-cycle ratio
+    named as what it is."""
+    lines = []
+    for cname, c in summary["cases"].items():
+        eq = c.get("equivalent_linear")
+        if not eq or "effective_stiffness_N_m" not in eq:
+            continue
+        d = (abs(eq["max_displacement_m"]) + abs(eq["min_displacement_m"])) / 2
+        lines.append(f"{cname}: equivalent linear bearing (ASCE 7-16 ch. 17) at D = {d:.4g} m: "
+                     f"k_eff = {eq['effective_stiffness_N_m']:.4g} N/m, T_eff = "
+                     f"{eq['effective_period_s']:.3g} s, beta_eff = "
+                     f"{eq['effective_damping']:.3f} (the law's loop at D, eq. 17.8-2; the "
+                     f"record's cycle through the peak over its (|D+| + |D-|)^2: "
+                     f"{eq['peak_cycle_damping']:.3f})")
     return lines
 
 
