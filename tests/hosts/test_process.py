@@ -258,9 +258,10 @@ def test_an_unwritable_home_does_not_leak_matplotlib_warnings(tmp_path, fmu_path
 
 def test_a_pga_too_large_for_the_model_fails_the_run_in_one_line(tmp_path, fmu_path):
     """Before: exit 0 with nan/inf in the CSV and null peaks. A PGA of 1e308 is now refused
-    with the scenario (exit 2); a model whose response overflows inside the FMU (a storey
-    stiffness of 1.7e308 N/m: its forces, or the step's map, are not finite) ends the run with
-    exit 3, one line."""
+    with the scenario (exit 2); so is a model whose response would overflow inside the FMU (a
+    storey stiffness of 1.7e308 N/m: until issue 20 the FMU failed the run, exit 3; now the
+    conditioning bound, the fastest mode at most 1e8 times as stiff as omega_1, refuses it with
+    the scenario, exit 2, naming the parameter)."""
     scenario = write_scenario(tmp_path, GOOD_SCENARIO.replace(
         "[simulation]", "scale_to_pga = 1e308\n[simulation]"))
     run = cli("run", scenario, "--quiet", "--out", tmp_path / "o", "--fmu", fmu_path)
@@ -271,7 +272,7 @@ def test_a_pga_too_large_for_the_model_fails_the_run_in_one_line(tmp_path, fmu_p
         "[simulation]", "[model]\nstructure.stiffness = 1.7e308\n"
         "[simulation]"))
     run = cli("run", scenario, "--quiet", "--out", tmp_path / "o", "--fmu", fmu_path)
-    assert run.returncode == 3, run.stderr
-    assert run.stderr.count("\n") == 1 and "the FMU failed" in run.stderr
-    assert "is unusable" in run.stderr or "not finite" in run.stderr
+    assert run.returncode == 2, run.stderr
+    assert run.stderr.count("\n") == 1 and "structure.stiffness = 1.7e+308" in run.stderr
+    assert "at most 1e+08 times as stiff as omega_1" in run.stderr
     assert not (tmp_path / "o").exists()

@@ -241,7 +241,7 @@ def test_the_native_source_dll_reads_its_record_under_wine(native_source_fmu, wi
         z.extractall(folder)
         assert "binaries/win64/GroundMotionSourceNative.dll" in z.namelist()
     args = [WINE, str(win_host), "smoke", windows_path(folder), md.coSimulation.modelIdentifier,
-            md.guid, "0.0", repr(H), "2688"]
+            md.guid, "0.0", repr(2688 * H), repr(H)]
     run = subprocess.run(args, env=wine_env, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, (run.stdout, run.stderr)
     assert "call fmi2ExitInitializationMode: fmi2OK" in run.stdout
