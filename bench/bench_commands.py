@@ -157,7 +157,7 @@ def main(argv=None):
                      for name in ("isolated", "fixed base")}
         main_peer = {name: read_table(tmp / "os_main" / f"{name.replace(' ', '_')}.csv")
                      for name in ("isolated", "fixed base")}
-        figures = len(list((tmp / "run").glob("*.png")))
+        figures = len(list((tmp / "run").glob("*.svg")))  # the lean default: SVG only
         files = len(list((tmp / "run").iterdir()))
 
     print(f"wall clock of whole commands, fresh processes, best of {args.repeat}; load average "
@@ -179,7 +179,7 @@ def main(argv=None):
 
     print("(b) the main job, El Centro isolated vs fixed base")
     print(f"    isofmu run (default: the pythonfmu FMU; {files} files: 2 case CSVs, spectra "
-          f"CSVs, {figures} figures as SVG+PNG, summary, report): {t['run']:7.3f} s")
+          f"CSVs, {figures} figures (SVG), summary, report): {t['run']:7.3f} s")
     print(f"    bench/opensees_main.py (plain OpenSeesPy, 2 CSVs, 1 figure):   "
           f"{t['os_main']:7.3f} s")
     print(f"    isofmu run / OpenSeesPy: {verdict(t['run'] / t['os_main'], TARGETS['run'])}")

@@ -48,6 +48,28 @@ SOURCE_NATIVE_HEADERS = ("messages.h", "sampler.h")
 ENGINE_LIBRARY = "isofmu_engine.so"
 
 
+#: what a file of fmu_src/ imports and a GUID's digest, by the files' (path, mtime, size): a
+#: command asks whether an FMU is stale more than once, and parsing fmu_src is most of the cost
+_seen = {}
+
+
+def _stamp(path):
+    st = path.stat()
+    return (str(path), st.st_mtime_ns, st.st_size)
+
+
+def _relative_imports(path):
+    """The modules of fmu_src/ that ``path`` imports (relative imports)."""
+    key = ("imports",) + _stamp(path)
+    if key not in _seen:
+        names = []
+        for node in ast.walk(ast.parse(path.read_text("utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.level == 1:
+                names += [node.module] if node.module else [a.name for a in node.names]
+        _seen[key] = tuple(names)
+    return _seen[key]
+
+
 def fmu_imports(module):
     """module and the modules of fmu_src/ it imports, transitively (relative imports: fmu_src
     imports nothing outside itself but the standard library), in a fixed order."""
@@ -57,13 +79,7 @@ def fmu_imports(module):
         if name in seen:
             continue
         seen.append(name)
-        tree = ast.parse((paths.FMU_SRC / f"{name}.py").read_text("utf-8"))
-        for node in ast.walk(tree):
-            if isinstance(node, ast.ImportFrom) and node.level == 1:
-                if node.module:
-                    todo.append(node.module)
-                else:
-                    todo += [a.name for a in node.names]
+        todo += _relative_imports(paths.FMU_SRC / f"{name}.py")
     return tuple(sorted(seen))
 
 
@@ -115,10 +131,14 @@ class FmuDescription:
 
     def guid(self, version):
         """A GUID that changes exactly when a source file or the version changes."""
-        digest = hashlib.sha256(version.encode())
-        for path in self.source_files():
-            digest.update(Path(path).read_bytes())
-        return str(uuid.uuid5(self.guid_namespace, digest.hexdigest()))
+        files = [Path(p) for p in self.source_files()]
+        key = ("guid", version, self.guid_namespace) + tuple(_stamp(p) for p in files)
+        if key not in _seen:
+            digest = hashlib.sha256(version.encode())
+            for path in files:
+                digest.update(path.read_bytes())
+            _seen[key] = str(uuid.uuid5(self.guid_namespace, digest.hexdigest()))
+        return _seen[key]
 
     def build_extras(self):
         """(resources {name: bytes}, documentation facts {placeholder: text}, default

@@ -137,9 +137,9 @@ def _modified_checkout(tmp_path):
                     ignore=shutil.ignore_patterns("__pycache__"))
     glue = root / "isofmu" / "fmu" / "structure_fmu.py"
     text = glue.read_text()
-    assert text.count("k.step(v, _OUTPUTS, u, r)") == 1
-    glue.write_text(text.replace("k.step(v, _OUTPUTS, u, r)",
-                                 "k.step(v, _OUTPUTS, 2.0 * u, 2.0 * r)"))
+    assert text.count("step(v, _OUTPUTS, u, r)") == 1
+    glue.write_text(text.replace("step(v, _OUTPUTS, u, r)",
+                                 "step(v, _OUTPUTS, 2.0 * u, 2.0 * r)"))
     return root
 
 
