@@ -291,9 +291,12 @@ def _outputs(chk, sim):
     outputs = sim.get("outputs", DEFAULT_OUTPUTS)
     if not (isinstance(outputs, list) and outputs and all(isinstance(o, str) for o in outputs)):
         raise chk.error(f"[simulation] outputs = {outputs!r}", "expected a list of output names")
-    for o in outputs:
+    for i, o in enumerate(outputs):
         if o not in OUTPUT_UNITS and o not in engineering.SWEEP_METRICS:
             raise chk.error("[simulation] outputs", f'unknown output "{o}"{_did_you_mean(o)}')
+        # twice would be a CSV column and a figure twice (issue 20); it also bounds the list
+        if o in outputs[:i]:
+            raise chk.error("[simulation] outputs", f'"{o}" is listed twice')
     return list(outputs)
 
 

@@ -122,6 +122,10 @@ BAD = [
     (GOOD + '[simulation.x]\n', '[simulation]: unknown key "x"'),
     (GOOD.replace('stop_time = 1.0', 'outputs = ["structure.acceleratoin"]'),
      'unknown output "structure.acceleratoin" (did you mean "structure.acceleration"?)'),
+    # before (issue 20): accepted, the CSV had the column twice, the figure was listed twice
+    (GOOD.replace('stop_time = 1.0', 'outputs = ["base.displacement", "structure.acceleration",'
+                  ' "base.displacement"]'),
+     '[simulation] outputs: "base.displacement" is listed twice'),
     (GOOD + '[[expect]]\noutput = "base.acceleration"\nmax = 1.0\ncase = "nope"\n',
      "[[expect]] #1 case = 'nope': no such case"),
     ("[ground_motion\n", "invalid TOML"),
