@@ -54,15 +54,18 @@ def test_exit_after_loading_the_fmu_has_no_invalid_access_under_valgrind(fmu_pat
 
 
 def test_the_cli_exits_cleanly_every_time_with_its_status_and_output(tmp_path, fmu_path):
-    """Before: glibc aborted (134) about one run in seven after the results were published."""
+    """Before: glibc aborted (134) about one run in seven after the results were published.
+    Twelve at once, each into its own folder (into one folder all but the first are refused
+    since issue 20: every command takes the folder's lock; tests/studies/test_output.py)."""
     scenario = write_scenario(tmp_path, GOOD_SCENARIO)
-    out = tmp_path / "same"
+    outs = [tmp_path / f"out{i}" for i in range(12)]
     procs = [subprocess.Popen([*ISOFMU, "run", str(scenario), "--quiet", "--out", str(out),
                                "--fmu", str(fmu_path)], cwd=ROOT, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True) for _ in range(12)]
+                              stderr=subprocess.PIPE, text=True) for out in outs]
     results = [(p.wait(timeout=600), p.stdout.read(), p.stderr.read()) for p in procs]
     assert [code for code, _, _ in results] == [0] * 12, results
-    assert all(f"results in {out}/" in so and se == "" for _, so, se in results), results
+    assert all(f"results in {out}/" in so and se == ""
+               for out, (_, so, se) in zip(outs, results)), results
 
 
 def test_the_exit_status_is_kept(tmp_path, fmu_path):
