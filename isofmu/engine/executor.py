@@ -195,8 +195,23 @@ def read_partial(path, fp, points, n_outputs):
     every peak a finite number; any other row (a torn last line, garbage, invalid UTF-8) is
     dropped and its point computed again."""
     done = {}
+    for index, fields, peaks, _ in read_partial_rows(path, fp, n_outputs):
+        if 0 <= index < len(points) and _matches(points[index], fields, peaks):
+            done[index] = peaks
+    return done
+
+
+def _matches(point, fields, peaks):
+    return fields == [str(x) for x in row(point, peaks)]
+
+
+def read_partial_rows(path, fp, n_outputs):
+    """The log's complete rows [(index, fields, peaks, line)] in order: ended by a line break,
+    their checksum right, every peak a finite number (whose point they are is for the caller
+    to check)."""
+    out = []
     if not path.exists():
-        return done
+        return out
     lines = path.read_bytes().split(b"\n")[:-1]  # the part after the last line break is torn
     if not lines or lines[0] != f"# sweep {fp}".encode():
         raise ScenarioError(f"{path}: was written for another sweep definition or FMU; "
@@ -211,11 +226,9 @@ def read_partial(path, fp, points, n_outputs):
             peaks = [float(x) for x in fields[-n_outputs:]]
         except (ValueError, IndexError, StopIteration, csv.Error):
             continue
-        if not (0 <= index < len(points)) or not all(map(math.isfinite, peaks)):
-            continue
-        if fields == [str(x) for x in row(points[index], peaks)]:
-            done[index] = peaks
-    return done
+        if all(map(math.isfinite, peaks)):
+            out.append((index, fields, peaks, raw.decode("utf-8") + "\n"))
+    return out
 
 
 def _partial_header(fp, header):
@@ -253,12 +266,8 @@ def compute(partial, fp, header, points, fmu, motions, outputs, workers, schedul
     workers = min(workers or os.cpu_count() or 1, MAX_WORKERS, max(len(todo), 1))
 
     def execute(on_result):
-        if engine == "batch":
-            run_batch(todo, motions, outputs, on_result, spectra)
-        elif scheduler or client is not None:
-            run_dask(todo, fmu, motions, outputs, scheduler, on_result, client, spectra)
-        else:
-            run_local(todo, fmu, motions, outputs, workers, on_result, spectra)
+        _execute(todo, fmu, motions, outputs, workers, scheduler, client, on_result, spectra,
+                 engine)
 
     # the log starts again with only the rows accepted (a torn or bad row is not appended to)
     write_text(partial, _partial_header(fp, header) +
@@ -266,6 +275,65 @@ def compute(partial, fp, header, points, fmu, motions, outputs, workers, schedul
     t0 = time.perf_counter()
     _compute_logged(partial, points, peaks, execute, progress)
     return peaks, todo, workers, time.perf_counter() - t0
+
+
+def _execute(todo, fmu, motions, outputs, workers, scheduler, client, on_result, spectra,
+             engine):
+    if engine == "batch":
+        run_batch(todo, motions, outputs, on_result, spectra)
+    elif scheduler or client is not None:
+        run_dask(todo, fmu, motions, outputs, scheduler, on_result, client, spectra)
+    else:
+        run_local(todo, fmu, motions, outputs, workers, on_result, spectra)
+
+
+def compute_rounds(partial, fp, header, next_round, fmu, outputs, workers, scheduler, client,
+                   resume, progress, spectra=None, engine="fmu"):
+    """Rounds of points on the executor ``compute`` uses, each round planned from the values of
+    every point before it (hunt-and-fill): ``next_round(values)`` gives the next round's
+    (points, motions), its points' indices continuing the earlier rounds' and each point's
+    motion an index into the round's motions, or None when the study is done. Every finished
+    point goes into the ``partial`` log at once; with ``resume`` a point the log holds (the same
+    index, case and axis values: the rounds are deterministic given the values) is not run
+    again. Returns (values, the points run now, the most local workers used, wall time in
+    s)."""
+    logged = {}
+    for index, fields, peaks, line in (read_partial_rows(partial, fp, len(outputs))
+                                       if resume else []):
+        logged.setdefault(index, []).append((fields, peaks, line))
+    # the log starts again with the complete rows only (a torn row is not appended to)
+    write_text(partial, _partial_header(fp, header) +
+               "".join(line for i in sorted(logged) for _, _, line in logged[i]))
+    values, ran, used = {}, [], 1
+    t0 = time.perf_counter()
+    try:
+        with open(partial, "a", encoding="utf-8", newline="") as log:
+            def on_result(index, v):
+                values[index] = v
+                log.write(_partial_line(by_index[index], v))
+                log.flush()
+                progress(1)
+            while (plan := next_round(values)) is not None:
+                points, motions = plan
+                todo = []
+                for p in points:
+                    hit = [pk for f, pk, _ in logged.get(p.index, ()) if _matches(p, f, pk)]
+                    if hit:
+                        values[p.index] = hit[-1]
+                        progress(1)
+                    else:
+                        todo.append(p)
+                if not todo:
+                    continue
+                by_index = {p.index: p for p in todo}
+                n = min(workers or os.cpu_count() or 1, MAX_WORKERS, len(todo))
+                used = max(used, n)
+                _execute(todo, fmu, motions, outputs, n, scheduler, client, on_result,
+                         spectra, engine)
+                ran += todo
+    finally:
+        progress.close()
+    return values, ran, used, time.perf_counter() - t0
 
 
 #: points per call of the batch engine (each call runs them on every core's thread)

@@ -10,6 +10,10 @@ isofmu.studies.ida.
     period = 2.5                     # s (PSa only)
     damping = 0.05                   # of the PSa oscillator (default 0.05)
     levels = { min = "0.05 g", max = "1.0 g", count = 20 }   # or a list ["0.1 g", 1.5, ...]
+    # or, instead of levels, per record hunt-and-fill (Vamvatsikos & Cornell 2002, 2004):
+    # method = "hunt"
+    # hunt = { start = "0.05 g", step = "0.05 g", growth = 1.5, tolerance = "0.01 g",
+    #          max_runs = 12 }
     [[ida.limit_state]]
     output = "equipment.acceleration"
     capacity = "0.5 g"               # in the output's unit, or an acceleration with a unit
@@ -27,7 +31,12 @@ from ..fmu.constants import GRAVITY as G
 from ..results.engineering import SWEEP_METRICS, unit_of
 from .ground_motion import pga_target
 
-KEYS = {"intensity", "period", "damping", "levels", "limit_state", "fragility"}
+KEYS = {"intensity", "period", "damping", "levels", "limit_state", "fragility", "method",
+        "hunt"}
+METHODS = {"stripes", "hunt"}
+HUNT_KEYS = {"start", "step", "growth", "tolerance", "max_runs"}
+#: the most runs hunt-and-fill spends on one record and case
+MAX_HUNT_RUNS = 200
 INTENSITIES = {"psa": "PSa", "pga": "PGA"}
 LEVEL_KEYS = {"min", "max", "count", "spacing"}
 LIMIT_KEYS = {"name", "output", "capacity"}
@@ -48,6 +57,17 @@ class LimitState:
 
 
 @dataclass
+class HuntSettings:
+    """Hunt-and-fill (isofmu.analysis.hunt_fill): the first intensity, the first step of the
+    hunt and its growth factor, the fill's tolerance (the bracket's width), the run budget."""
+    start: float        # m/s2
+    step: float         # m/s2
+    growth: float       # each hunt step this many times the one before (>= 1)
+    tolerance: float    # m/s2
+    max_runs: int       # per record and case
+
+
+@dataclass
 class IdaSettings:
     intensity: str      # "PSa" or "PGA"
     period: float       # s (PSa)
@@ -57,8 +77,11 @@ class IdaSettings:
     bootstrap: int = 500
     confidence: float = 0.90
     seed: int = 1
+    method: str = "stripes"
+    hunt: object = None  # HuntSettings where method = "hunt"
 
     def describe(self):
+        """The intensity measure in words."""
         if self.intensity == "PGA":
             return "PGA"
         return f"PSa(T = {self.period:.4g} s, zeta = {self.damping:.4g})"
@@ -69,7 +92,12 @@ def settings(chk, table, scenario):
     where = "[ida]"
     if not isinstance(table, dict):
         raise chk.error(where, "must be a table")
-    chk.keys(table, where, KEYS, required=("levels", "limit_state"))
+    method = chk.string(table, where, "method", "stripes", choices=METHODS)
+    chk.keys(table, where, KEYS, required=("levels", "limit_state") if method == "stripes"
+             else ("hunt", "limit_state"))
+    other = "hunt" if method == "stripes" else "levels"
+    if other in table:
+        raise chk.error(f"{where} {other}", f'is not for method = "{method}"; remove it')
     if scenario.suite is None:
         raise chk.error(where, "an IDA scales a record suite: give [ground_motion] records = "
                         '["..."] (e.g. records/suite_kt/*.csv)')
@@ -96,7 +124,11 @@ def settings(chk, table, scenario):
         for key in ("period", "damping"):
             if key in table:
                 raise chk.error(f"{where} {key}", 'is for intensity = "PSa" only')
-    s = IdaSettings(kind, period, damping, _levels(chk, table, where))
+    if method == "hunt":
+        s = IdaSettings(kind, period, damping, [], method=method,
+                        hunt=_hunt(chk, table, where))
+    else:
+        s = IdaSettings(kind, period, damping, _levels(chk, table, where))
     s.limit_states = _limit_states(chk, table["limit_state"], scenario)
     frag = chk.table(table, where, "fragility", {})
     fw = "[ida.fragility]"
@@ -109,6 +141,21 @@ def settings(chk, table, scenario):
     return s
 
 
+def _hunt(chk, table, where):
+    at = f"{where} hunt"
+    raw = chk.table(table, where, "hunt", {})
+    chk.keys(raw, at, HUNT_KEYS, required=("start", "step", "tolerance"))
+    start = _acceleration(chk, raw, at, "start")
+    step = _acceleration(chk, raw, at, "step")
+    growth = chk.number(raw, at, "growth", 1.0, positive=True)
+    if growth < 1.0:
+        raise chk.error(f"{at} growth = {growth!r}", "must be at least 1 (each hunt step "
+                        "this many times the one before)")
+    tolerance = _acceleration(chk, raw, at, "tolerance")
+    max_runs = chk.integer(raw, at, "max_runs", 20, minimum=2, maximum=MAX_HUNT_RUNS)
+    return HuntSettings(start, step, growth, tolerance, max_runs)
+
+
 def expectation_stat(chk, where, e, scenario):
     """The stat of an [[expect]] of an IDA scenario (EXPECT_STATS), whose output must carry a
     limit state."""
@@ -118,6 +165,9 @@ def expectation_stat(chk, where, e, scenario):
                         "fragility fits; remove after")
     if not any(ls.output == e["output"] for ls in scenario.ida.limit_states):
         raise chk.error(f"{where} output = {e['output']!r}", "has no [[ida.limit_state]]")
+    if scenario.ida.method == "hunt" and stat.startswith("msa"):
+        raise chk.error(f"{where} stat = {stat!r}", 'hunt-and-fill has no stripes to fit; '
+                        'use "ida_median" or "ida_dispersion"')
     return stat
 
 

@@ -804,14 +804,14 @@ def design_equipment(out_dir, scenario, points, peaks, d, roles):
 def ida_curves(out_dir, scenario, s, curves, units):
     """IDA curves (issue 23): one panel per output (rows) and case (columns), each record's
     peaks against the intensity of its stripes (g), the limit states' capacities as vertical
-    lines. ``curves``: {(case, output): (records, levels) peaks}; ``s``: the IdaSettings;
+    lines. ``curves``: {(case, output): [(intensities, peaks) per record]} (a record's own
+    intensities: the stripes, or its hunt-and-fill runs); ``s``: the IdaSettings;
     ``units``: {output: its unit}."""
     plt = _plt()
     outputs, cases = scenario.outputs, [c.name for c in scenario.cases]
     fig, axes = plt.subplots(len(outputs), len(cases), squeeze=False, sharey=True,
                              figsize=(max(WIDTH, 2.6 * len(cases)), 1.0 + 2.0 * len(outputs)),
                              layout="constrained")
-    levels = np.asarray(s.levels) / G
     colours = COLORS + ("#999999",)
     names = [r.name for r in scenario.suite]
     for i, o in enumerate(outputs):
@@ -819,8 +819,9 @@ def ida_curves(out_dir, scenario, s, curves, units):
         for j, case in enumerate(cases):
             ax = axes[i][j]
             edp = curves[(case, o)]
-            for r, row in enumerate(edp):
-                ax.plot(np.concatenate([[0.0], row]), np.concatenate([[0.0], levels]),
+            for r, (levels, row) in enumerate(edp):
+                ax.plot(np.concatenate([[0.0], row]),
+                        np.concatenate([[0.0], np.asarray(levels) / G]),
                         color=colours[r % len(colours)], lw=0.9, marker=".", ms=3,
                         label=plain(names[r]) if i == 0 and j == 0 else None)
             for ls in s.limit_states:
@@ -854,7 +855,12 @@ def fragility_curves(out_dir, scenario, s, fits):
         ax = axes[states.index(e["limit_state"].name)][0]
         colour = COLORS[cases.index(e["case"]) % len(COLORS)]
         grid = e["grid"]
-        ax.plot(levels / G, e["counts"] / e["records"], "o", ms=3.5, color=colour)
+        if e["counts"] is not None:
+            ax.plot(levels / G, e["counts"] / e["records"], "o", ms=3.5, color=colour)
+        else:  # hunt-and-fill: the fraction of records whose first exceedance is below
+            first = np.sort(e["first"][np.isfinite(e["first"])])
+            ax.plot(first / G, np.arange(1, len(first) + 1) / e["records"], "o", ms=3.5,
+                    color=colour)
         fit, band = e["msa"]
         if fit is not None:
             ax.plot(grid / G, fragility.probability(fit, grid), color=colour, lw=1.2,

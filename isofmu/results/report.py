@@ -779,8 +779,16 @@ def _design_checks(checks):
 def _ida(summary, folder):
     ida = summary["ida"]
     levels = ida["levels_g"]
-    parts = [f"<p>{len(summary['records'])} records scaled to {len(levels)} stripes of "
-             f"{_e(ida['measure'])} from {levels[0]:.4g} g to {levels[-1]:.4g} g through "
+    if ida.get("scheme") == "hunt":
+        h = ida["hunt"]
+        scaled = (f"scaled by hunt-and-fill in {_e(ida['measure'])} (from "
+                  f"{h['start_m_s2'] / _G:.4g} g, first step {h['step_m_s2'] / _G:.4g} g "
+                  f"growing {h['growth']:.4g}x, tolerance {h['tolerance_m_s2'] / _G:.4g} g, "
+                  f"at most {h['max_runs']} runs a record and case)")
+    else:
+        scaled = (f"scaled to {len(levels)} stripes of {_e(ida['measure'])} from "
+                  f"{levels[0]:.4g} g to {levels[-1]:.4g} g")
+    parts = [f"<p>{len(summary['records'])} records {scaled} through "
              f"{len(summary['cases'])} cases: {summary['runs']} runs on "
              f"{_e(summary['executor'])} in {summary['wall_time_s']:.2f} s. "
              f"{_e(ida['method'])}; the band: a bootstrap over the records "

@@ -10,7 +10,12 @@ the fragility of isofmu.analysis.fragility (Baker 2015): the lognormal of the fi
 exceedances on each record's IDA curve (the curve linear between stripes and from the origin
 to the first stripe: a scaled linear response starts there) by the closed form, where every
 record exceeds by the top stripe; the stripes' binomial maximum likelihood; a bootstrap over
-the records for both. Results: ``ida.csv`` (one row a run), ``fragility.csv``, ``ida.svg``
+the records for both. With ``[ida] method = "hunt"`` no stripes: per record and case,
+hunt-and-fill (isofmu.analysis.hunt_fill) in rounds on the same executor
+(``executor.compute_rounds``: each round one run of every unfinished record and case, planned
+from the runs before, logged as it finishes, so --resume replans the same rounds), the
+first exceedances of each limit state interpolated across their final brackets and fitted
+by the closed form (no stripes: no binomial fit). Results: ``ida.csv`` (one row a run), ``fragility.csv``, ``ida.svg``
 (the IDA curves per output and case), ``fragility.svg``, ``report.html``,
 ``summary.json``.
 """
@@ -21,9 +26,9 @@ import math
 
 import numpy as np
 
-from ..analysis import fragility
+from ..analysis import fragility, hunt_fill
 from ..engine.choice import choose_engine
-from ..engine.executor import Point, fingerprint
+from ..engine.executor import Point, compute_rounds, fingerprint
 from ..fmu.constants import GRAVITY as G
 from ..inputs.ida import record_intensity
 from ..inputs.motion import step_inputs
@@ -57,10 +62,13 @@ class Ida(ManyRuns):
         s = self.settings = scenario.ida
         sweep.check_options(options)
         records, levels = scenario.suite, s.levels
-        total = len(scenario.cases) * len(records) * len(levels)
+        hunt = s.method == "hunt"
+        per_record = s.hunt.max_runs if hunt else len(levels)
+        total = len(scenario.cases) * len(records) * per_record
         if total > sweep.MAX_POINTS:
+            what = "hunt max_runs" if hunt else "levels"
             raise ScenarioError(f"{scenario.path}: {total} runs ({len(scenario.cases)} case(s) "
-                                f"x {len(records)} records x {len(levels)} levels): at most "
+                                f"x {len(records)} records x {per_record} {what}): at most "
                                 f"{sweep.MAX_POINTS} per IDA")
         self.intensities = []
         for rec in records:
@@ -69,6 +77,12 @@ class Ida(ManyRuns):
                 raise ScenarioError(f"{scenario.path}: [ida] record \"{rec.name}\": its "
                                     f"{s.describe()} is {im!r}, so it cannot be scaled")
             self.intensities.append(im)
+        self.engine = choose_engine(options.engine or "auto", options.workers,
+                                    options.scheduler or (options.client is not None))
+        self.info = fmu_info(fmu)
+        if hunt:
+            self._plan_hunt()
+            return
         self.factors = [[level / im for level in levels] for im in self.intensities]
         self.motions = []
         for rec, factors in zip(records, self.factors):
@@ -81,20 +95,101 @@ class Ida(ManyRuns):
                 for j, level in enumerate(levels):
                     self.points.append(Point(len(self.points), case.name, (rec.name, level),
                                              case.params, r * len(levels) + j))
-        self.engine = choose_engine(options.engine or "auto", options.workers,
-                                    options.scheduler or (options.client is not None))
-        self.info = fmu_info(fmu)
         self.log_axes = [sweep.Axis("record", [r.name for r in records], False),
                          sweep.Axis("level [m/s2]", list(levels), False)]
         self.fp = fingerprint(self.log_axes, self.points, self.motions, scenario.outputs,
                               scenario.input_hold, self.info["guid"], engine=self.engine[0])
 
+    def _plan_hunt(self):
+        """Hunt-and-fill: the records' unscaled inputs, the tracks (case, record) and the
+        fingerprint of what the rounds are planned from (the hunt keys and the limit states
+        too: they decide every intensity)."""
+        scenario, s = self.scenario, self.settings
+        self.inputs = []
+        for rec in scenario.suite:
+            n = int(round(rec.stop_time / rec.step))
+            self.inputs.append((step_inputs(rec.motion, np.arange(n) * rec.step,
+                                            scenario.input_hold), rec.step))
+        self.tracks = [(c, r) for c in range(len(scenario.cases))
+                       for r in range(len(scenario.suite))]
+        self.columns = [scenario.outputs.index(ls.output) for ls in s.limit_states]
+        h = s.hunt
+        self.log_axes = [sweep.Axis("record", [r.name for r in scenario.suite], False),
+                         sweep.Axis("intensity [m/s2]", [], False)]
+        fp_axes = self.log_axes + [
+            sweep.Axis("hunt", [h.start, h.step, h.growth, h.tolerance, h.max_runs], False),
+            sweep.Axis("limit states", [[ls.output, ls.capacity] for ls in s.limit_states],
+                       False)]
+        tracks = [Point(k, scenario.cases[c].name, (scenario.suite[r].name,),
+                        scenario.cases[c].params, r) for k, (c, r) in enumerate(self.tracks)]
+        self.points = []
+        self.fp = fingerprint(fp_axes, tracks, self.inputs, scenario.outputs,
+                              scenario.input_hold, self.info["guid"], engine=self.engine[0])
+
     # ------------------------------------------------------------------------------------------
     def compute(self, out_dir):
+        if self.settings.method == "hunt":
+            return self.compute_hunt(out_dir)
         r = sweep.Result(*self.run_points(out_dir, sweep._header(self.log_axes,
                                                                  self.scenario.outputs)))
         r.fits = self.fits(r.peaks)
         return r
+
+    def compute_hunt(self, out_dir):
+        """Rounds of runs until every track is done (hunt_fill.next_intensity None)."""
+        from ..engine.progress import Progress
+        scenario, s, o = self.scenario, self.settings, self.options
+        caps = [ls.capacity for ls in s.limit_states]
+        self.runs = {t: [] for t in self.tracks}   # (intensity, [peak per limit state])
+        self.point_track = {}
+        pending = []
+
+        def next_round(values):
+            for p in pending:
+                peaks = values[p.index]
+                self.runs[self.point_track[p.index]].append(
+                    (p.values[1], [peaks[j] for j in self.columns]))
+            pending.clear()
+            motions = []
+            for t in self.tracks:
+                im = hunt_fill.next_intensity(self.runs[t], caps, s.hunt)
+                if im is None:
+                    continue
+                c, r = t
+                p = Point(len(self.points), scenario.cases[c].name,
+                          (scenario.suite[r].name, float(im)), scenario.cases[c].params,
+                          len(motions))
+                accel, step = self.inputs[r]
+                motions.append((accel * (p.values[1] / self.intensities[r]), step))
+                self.point_track[p.index] = t
+                self.points.append(p)
+                pending.append(p)
+            return (list(pending), motions) if pending else None
+
+        progress = Progress(len(self.tracks) * s.hunt.max_runs, o.quiet, scenario.name,
+                            unit=self.UNIT)
+        r = sweep.Result(*compute_rounds(
+            out_dir / self.PARTIAL, self.fp, sweep._header(self.log_axes, scenario.outputs),
+            next_round, self.fmu, scenario.outputs, o.workers, o.scheduler, o.client, o.resume,
+            progress, scenario.spectra, self.engine[0]))
+        r.fits = self.fits(r.peaks)
+        return r
+
+    def hunt_curve(self, peaks, c, r, output):
+        """(intensities, peaks of ``output``) of one track's runs, by intensity."""
+        j = self.scenario.outputs.index(output)
+        runs = sorted((p.values[1], peaks[p.index][j]) for p in self.points
+                      if self.point_track[p.index] == (c, r))
+        return np.array([x for x, _ in runs]), np.array([y for _, y in runs])
+
+    def curves_of(self, peaks, case, output):
+        """[(intensities, peaks)] per record of one case."""
+        if self.settings.method == "hunt":
+            c = [c.name for c in self.scenario.cases].index(case)
+            return [self.hunt_curve(peaks, c, r, output)
+                    for r in range(len(self.scenario.suite))]
+        levels = np.asarray(self.settings.levels)
+        return [(levels, row) for row in self.peaks_of(peaks, case, output)]
 
     def peaks_of(self, peaks, case, output):
         """(records, levels) array of one case's peaks of ``output``."""
@@ -108,14 +203,26 @@ class Ida(ManyRuns):
     def fits(self, peaks):
         """Per case and limit state: the IDA and stripe fits and their bootstrap bands."""
         s, levels = self.settings, np.asarray(self.settings.levels)
+        hunt = s.method == "hunt"
+        if hunt:
+            levels = np.array(sorted(p.values[1] for p in self.points))
         grid = np.geomspace(levels[0] / 4, levels[-1] * 1.5, BAND_POINTS)
         out = []
-        for case in self.scenario.cases:
-            for ls in s.limit_states:
-                edp = self.peaks_of(peaks, case.name, ls.output)
-                exceed = edp >= ls.capacity
-                first = first_exceedances(levels, edp, ls.capacity)
-                n = len(edp)
+        for c, case in enumerate(self.scenario.cases):
+            for k, ls in enumerate(s.limit_states):
+                brackets = None
+                if hunt:
+                    n = len(self.scenario.suite)
+                    runs = [self.runs[(c, r)] for r in range(n)]
+                    first = np.array([hunt_fill.first_exceedance(x, k, ls.capacity)
+                                      for x in runs])
+                    brackets = [hunt_fill.bracket(x, k, ls.capacity) for x in runs]
+                    exceed = None
+                else:
+                    edp = self.peaks_of(peaks, case.name, ls.output)
+                    exceed = edp >= ls.capacity
+                    first = first_exceedances(levels, edp, ls.capacity)
+                    n = len(edp)
 
                 def ida_of(draws, first=first):
                     """every draw's closed form at once (fragility.ida_fits)"""
@@ -128,14 +235,34 @@ class Ida(ManyRuns):
                     return fragility.msa_fits(levels, n, exceed[draws].sum(axis=1), records=n)
                 everyone = np.arange(n)
                 entry = {"case": case.name, "limit_state": ls, "first": first,
-                         "counts": exceed.sum(axis=0), "records": n, "grid": grid}
-                for method, fit_of in (("ida", ida_of), ("msa", msa_of)):
+                         "counts": None if hunt else exceed.sum(axis=0), "records": n,
+                         "grid": grid, "brackets": self._brackets(brackets, c)}
+                if hunt:
+                    entry["msa"] = (None, None)
+                for method, fit_of in ((("ida", ida_of),) if hunt else
+                                       (("ida", ida_of), ("msa", msa_of))):
                     fit = fit_of(everyone[None])[0]
                     band = (fragility.bootstrap(fit_of, n, grid, s.bootstrap, s.seed,
                                                 s.confidence, batch=True)
                             if fit is not None and s.bootstrap else None)
                     entry[method] = (fit, band)
                 out.append(entry)
+        return out
+
+    def _brackets(self, brackets, c):
+        """Per record the final bracket of hunt-and-fill: its intensities, scale factors and
+        peaks, and the runs the record took (None for stripes)."""
+        if brackets is None:
+            return None
+        out = []
+        for r, (rec, b) in enumerate(zip(self.scenario.suite, brackets)):
+            entry = {"record": rec.name, "runs": len(self.runs[(c, r)])}
+            if b is not None:
+                lo, y_lo, hi, y_hi = b
+                im = self.intensities[r]
+                entry.update(below_m_s2=lo, below_scale=lo / im, below_peak=y_lo,
+                             above_m_s2=hi, above_scale=hi / im, above_peak=y_hi)
+            out.append(entry)
         return out
 
     # ------------------------------------------------------------------------------------------
@@ -152,6 +279,15 @@ class Ida(ManyRuns):
                       "damping": s.damping if s.intensity == "PSa" else None,
                       "levels_m_s2": list(s.levels),
                       "levels_g": [v / G for v in s.levels],
+                      "scheme": s.method,
+                      "hunt": None if s.hunt is None else {
+                          "start_m_s2": s.hunt.start, "step_m_s2": s.hunt.step,
+                          "growth": s.hunt.growth, "tolerance_m_s2": s.hunt.tolerance,
+                          "max_runs": s.hunt.max_runs,
+                          "method": "Vamvatsikos & Cornell 2004 (EESD 33(11)) hunt-and-fill: "
+                                    "hunt up by a growing step to the first exceedance of "
+                                    "every limit state, then bisect each bracket to the "
+                                    "tolerance"},
                       "limit_states": [{"name": ls.name, "output": ls.output,
                                         "capacity": ls.capacity, "unit": unit_of(ls.output)}
                                        for ls in s.limit_states],
@@ -182,6 +318,13 @@ class Ida(ManyRuns):
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(["case", "record", "level [m/s2]", "record IM [m/s2]", "scale factor"] +
                    [f"peak {o} [{unit_of(o)}]" for o in scenario.outputs])
+        if self.settings.method == "hunt":  # every run, by case, record and intensity
+            for p in sorted(self.points, key=lambda p: (*self.point_track[p.index],
+                                                        p.values[1])):
+                im = self.intensities[self.point_track[p.index][1]]
+                w.writerow([p.case, p.values[0], _number(p.values[1]), _number(im),
+                            _number(p.values[1] / im)] + [_number(v) for v in peaks[p.index]])
+            return buf.getvalue()
         nl = len(self.settings.levels)
         for p in self.points:
             r, k = divmod(p.motion, nl)
@@ -192,7 +335,7 @@ class Ida(ManyRuns):
 
     def draw(self, folder, r, summary):
         scenario, s = self.scenario, self.settings
-        curves = {(case.name, o): self.peaks_of(r.peaks, case.name, o)
+        curves = {(case.name, o): self.curves_of(r.peaks, case.name, o)
                   for case in scenario.cases for o in scenario.outputs}
         files = figures.ida_curves(folder, scenario, s, curves,
                                    {o: unit_of(o) for o in scenario.outputs})
@@ -244,7 +387,10 @@ def _fit_summary(e):
     out = {"case": e["case"], "limit_state": ls.name, "output": ls.output,
            "capacity": ls.capacity, "unit": unit_of(ls.output), "records": e["records"],
            "first_exceedance_m_s2": [None if math.isnan(x) else float(x) for x in e["first"]],
-           "exceedances_per_level": [int(c) for c in e["counts"]]}
+           "exceedances_per_level": (None if e["counts"] is None else
+                                     [int(c) for c in e["counts"]])}
+    if e.get("brackets") is not None:
+        out["brackets"] = e["brackets"]
     for method in ("ida", "msa"):
         fit, band = e[method]
         entry = None
@@ -260,9 +406,13 @@ def _fit_summary(e):
                                  "low": band.low.tolist(), "high": band.high.tolist()}
         elif method == "ida":
             missing = sum(math.isnan(x) for x in e["first"])
+            top = "within max_runs" if e["counts"] is None else "by the top level"
             entry = {"none": f"{missing} of {e['records']} records do not reach the capacity "
-                             "by the top level" if missing else
+                             f"{top}" if missing else
                              "the first exceedances are all equal"}
+        elif e["counts"] is None:
+            entry = {"none": "hunt-and-fill has no stripes: the closed form of the first "
+                             "exceedances only"}
         else:
             entry = {"none": "the stripes' counts are separated (every stripe below some "
                              "level without exceedance, every one above all exceeded, or "
@@ -299,8 +449,10 @@ def format_summary(s):
         return (f"ida {s['scenario']} is complete: its {s['runs']} runs were run and "
                 f"published before (fingerprint {s['fingerprint']}); nothing rerun")
     ida = s["ida"]
+    how = (f"{len(ida['levels_m_s2'])} levels" if ida.get("scheme") != "hunt" else
+           f"hunt-and-fill (at most {ida['hunt']['max_runs']} runs each)")
     lines = [f"ida {s['scenario']}: {len(s['cases'])} case(s) x {len(s['records'])} records x "
-             f"{len(ida['levels_m_s2'])} levels of {ida['measure']} = {s['runs']} runs "
+             f"{how} of {ida['measure']} = {s['runs']} runs "
              f"({s['computed_now']} run now, {s['resumed']} resumed) in "
              f"{s['wall_time_s']:.2f} s on {s['executor']}",
              f"{'case':24s} {'limit state':34s} {'method':6s} {'median [g]':>10s} "
