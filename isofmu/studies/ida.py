@@ -15,9 +15,9 @@ hunt-and-fill (isofmu.analysis.hunt_fill) in rounds on the same executor
 (``executor.compute_rounds``: each round one run of every unfinished record and case, planned
 from the runs before, logged as it finishes, so --resume replans the same rounds), the
 first exceedances of each limit state interpolated across their final brackets and fitted
-by the closed form (no stripes: no binomial fit). Results: ``ida.csv`` (one row a run), ``fragility.csv``, ``ida.svg``
-(the IDA curves per output and case), ``fragility.svg``, ``report.html``,
-``summary.json``.
+by the closed form (no stripes: no binomial fit). Results: ``ida.csv`` (one row a run),
+``fragility.csv``, ``ida.svg`` (the IDA curves per output and case), ``fragility.svg``,
+``report.html``, ``summary.json``.
 """
 
 import csv
