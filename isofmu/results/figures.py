@@ -868,10 +868,15 @@ def fragility_curves(out_dir, scenario, s, fits):
                           f"{fit.dispersion:.2f}")
             if band is not None:
                 ax.fill_between(grid / G, band.low, band.high, color=colour, alpha=0.15, lw=0)
-        fit, _ = e["ida"]
+        fit, band = e["ida"]
         if fit is not None:
+            hunt = e["counts"] is None  # the closed form is the only fit: labelled, its band
             ax.plot(grid / G, fragility.probability(fit, grid), color=colour, lw=1.0,
-                    ls=(0, (4, 2)))
+                    ls=(0, (4, 2)),
+                    label=f"{plain(e['case'])}: θ = {fit.median / G:.3g} g, β = "
+                          f"{fit.dispersion:.2f}" if hunt else None)
+            if hunt and band is not None:
+                ax.fill_between(grid / G, band.low, band.high, color=colour, alpha=0.15, lw=0)
     for ax, name in zip(axes[:, 0], states):
         ax.set_title(plain(name), fontsize=9, loc="left")
         ax.set_ylim(-0.02, 1.02)
@@ -880,7 +885,10 @@ def fragility_curves(out_dir, scenario, s, fits):
         if ax.get_legend_handles_labels()[0]:  # a limit state without any fit has no entry
             ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
                       borderaxespad=0)
-    _suptitle(fig, "Fragility: stripes' maximum likelihood (solid, band: bootstrap over the "
+    _suptitle(fig, "Fragility by hunt-and-fill: IDA closed form (dashed, band: bootstrap over "
+              f"the records, {s.confidence:.0%}), dots: fraction of records at their first "
+              "exceedance" if s.method == "hunt" else
+              "Fragility: stripes' maximum likelihood (solid, band: bootstrap over the "
               f"records, {s.confidence:.0%}), IDA closed form (dashed), dots: fraction "
               "exceeding", scenario.description)
     return save(fig, out_dir, "fragility")

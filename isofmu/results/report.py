@@ -795,8 +795,9 @@ def _ida(summary, folder):
              f"({ida['bootstrap']['samples']} draws, {ida['bootstrap']['confidence']:.0%}).</p>"]
     parts += ["<h2>Fragility</h2>"]
     rows = []
+    methods = ("ida",) if ida.get("scheme") == "hunt" else ("ida", "msa")  # no stripes
     for f in summary["fragility"]:
-        for method in ("ida", "msa"):
+        for method in methods:
             e = f[method]
             if "none" in e:
                 rows.append((f["case"], f["limit_state"], method, "—", "—", "—", e["none"]))
@@ -808,7 +809,10 @@ def _ida(summary, folder):
                          if band else "—", ""))
     parts.append(_table(["case", "limit state", "fit", "median θ [g]", "dispersion β",
                          "θ band [g]", "note"], rows, numeric={3, 4, 5}))
-    parts.append(_figure(folder, "fragility", "Per limit state and case: the stripes' "
+    parts.append(_figure(folder, "fragility", "Per limit state and case: the IDA closed form "
+                         "(dashed) on the first exceedances found by hunt-and-fill, with its "
+                         "bootstrap band (dots: the fraction of records exceeded by then)." if methods == ("ida",) else
+                         "Per limit state and case: the stripes' "
                          "maximum-likelihood lognormal (solid) with its bootstrap band, the IDA "
                          "closed form (dashed), the fraction of records exceeding (dots)."))
     parts += ["<h2>IDA curves</h2>",

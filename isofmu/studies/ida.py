@@ -457,8 +457,9 @@ def format_summary(s):
              f"{s['wall_time_s']:.2f} s on {s['executor']}",
              f"{'case':24s} {'limit state':34s} {'method':6s} {'median [g]':>10s} "
              f"{'beta':>6s} {'median band [g]':>17s}"]
+    methods = ("ida",) if ida.get("scheme") == "hunt" else ("ida", "msa")
     for f in s["fragility"]:
-        for method in ("ida", "msa"):
+        for method in methods:
             e = f[method]
             if "none" in e:
                 lines.append(f"{f['case']:24s} {f['limit_state']:34s} {method:6s} "

@@ -11,8 +11,8 @@ line."""
 import math
 
 import pytest
-from helpers import ROOT, interrupt_after, isofmu_run, isofmu_sweep, read_table, summary_of, \
-    write_scenario
+from helpers import (ROOT, SCENARIOS, interrupt_after, isofmu_run, isofmu_sweep, read_table,
+                     summary_of, write_scenario)
 from scipy import stats
 from test_ida import psa_by_lsim
 
@@ -140,7 +140,8 @@ def test_linear_first_exceedances_are_the_closed_form_within_the_tolerance(linea
         assert f["ida"]["dispersion"] == pytest.approx(shape * math.sqrt(2), rel=1e-6)
         assert "none" in f["msa"] and f["exceedances_per_level"] is None
     assert (out / "ida.svg").exists() and (out / "fragility.svg").exists()
-    assert "hunt-and-fill" in (out / "report.html").read_text()
+    page = (out / "report.html").read_text()
+    assert "hunt-and-fill" in page and page.count("data:image/svg+xml;base64,") == 2
 
 
 def test_bilinear_brackets_hold_in_single_runs(tmp_path):
@@ -247,3 +248,22 @@ def test_the_budget_ends_a_hunt_that_never_exceeds(tmp_path):
         assert disp["brackets"][r] == {"record": path.name, "runs": 4}
     assert disp["first_exceedance_m_s2"] == [None, None]
     assert disp["ida"]["none"] == "2 of 2 records do not reach the capacity within max_runs"
+
+
+def test_the_shipped_hunt_scenario_brackets_every_first_exceedance(tmp_path):
+    """scenarios/ida_hunt_kanai_tajimi.toml: 7 records x 4 laws x 3 limit states, every record
+    exceeding every limit within its budget, every bracket within the tolerance."""
+    import tomllib
+    hunt = tomllib.loads((SCENARIOS / "ida_hunt_kanai_tajimi.toml").read_text())["ida"]["hunt"]
+    out = tmp_path / "out"
+    assert isofmu_sweep(SCENARIOS / "ida_hunt_kanai_tajimi.toml", "--quiet", "--no-figures",
+                        "--out", out) == 0
+    s = summary_of(out)
+    assert len(s["fragility"]) == 4 * 3
+    tolerance = float(hunt["tolerance"].split()[0]) * G
+    for f in s["fragility"]:
+        assert len(f["brackets"]) == 7 and "none" not in f["ida"]
+        for b in f["brackets"]:
+            assert b["runs"] <= hunt["max_runs"]
+            assert 0 < b["above_m_s2"] - b["below_m_s2"] <= tolerance
+            assert b["below_peak"] < f["capacity"] <= b["above_peak"]
