@@ -267,3 +267,29 @@ def test_the_shipped_hunt_scenario_brackets_every_first_exceedance(tmp_path):
             assert b["runs"] <= hunt["max_runs"]
             assert 0 < b["above_m_s2"] - b["below_m_s2"] <= tolerance
             assert b["below_peak"] < f["capacity"] <= b["above_peak"]
+
+
+def test_an_interrupted_hunt_on_the_batch_engine_resumes_to_the_same_results(linear_hunt,
+                                                                             monkeypatch):
+    """The default engine: interrupted in its third round (the C engine's third call), then
+    --resume runs only the rounds after the two logged: the same ida.csv as the whole run."""
+    from isofmu.engine import batch
+    tmp, whole, first = linear_hunt
+    real, calls = batch.simulate, []
+
+    def dying(*args, **kwargs):
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        calls.append(len(args[0]))
+        return real(*args, **kwargs)
+    monkeypatch.setattr(batch, "simulate", dying)
+    again = tmp / "again_batch"
+    path = hunt_scenario(tmp, LINEAR)
+    assert isofmu_sweep(path, "--quiet", "--out", again) == 130
+    assert calls == [2, 2] and (again / "ida.partial.csv").exists()
+    monkeypatch.undo()
+    assert isofmu_sweep(path, "--quiet", "--resume", "--out", again) == 0
+    s = summary_of(again)
+    assert s["engine"] == "batch" and s["resumed"] == 4 and s["computed_now"] == s["runs"] - 4
+    assert (again / "ida.csv").read_text() == (whole / "ida.csv").read_text()
+    assert s["fragility"] == first["fragility"]
