@@ -804,14 +804,14 @@ def design_equipment(out_dir, scenario, points, peaks, d, roles):
 def ida_curves(out_dir, scenario, s, curves, units):
     """IDA curves (issue 23): one panel per output (rows) and case (columns), each record's
     peaks against the intensity of its stripes (g), the limit states' capacities as vertical
-    lines. ``curves``: {(case, output): (records, levels) peaks}; ``s``: the IdaSettings;
+    lines. ``curves``: {(case, output): [(intensities, peaks) per record]} (a record's own
+    intensities: the stripes, or its hunt-and-fill runs); ``s``: the IdaSettings;
     ``units``: {output: its unit}."""
     plt = _plt()
     outputs, cases = scenario.outputs, [c.name for c in scenario.cases]
     fig, axes = plt.subplots(len(outputs), len(cases), squeeze=False, sharey=True,
                              figsize=(max(WIDTH, 2.6 * len(cases)), 1.0 + 2.0 * len(outputs)),
                              layout="constrained")
-    levels = np.asarray(s.levels) / G
     colours = COLORS + ("#999999",)
     names = [r.name for r in scenario.suite]
     for i, o in enumerate(outputs):
@@ -819,8 +819,9 @@ def ida_curves(out_dir, scenario, s, curves, units):
         for j, case in enumerate(cases):
             ax = axes[i][j]
             edp = curves[(case, o)]
-            for r, row in enumerate(edp):
-                ax.plot(np.concatenate([[0.0], row]), np.concatenate([[0.0], levels]),
+            for r, (levels, row) in enumerate(edp):
+                ax.plot(np.concatenate([[0.0], row]),
+                        np.concatenate([[0.0], np.asarray(levels) / G]),
                         color=colours[r % len(colours)], lw=0.9, marker=".", ms=3,
                         label=plain(names[r]) if i == 0 and j == 0 else None)
             for ls in s.limit_states:
@@ -854,7 +855,12 @@ def fragility_curves(out_dir, scenario, s, fits):
         ax = axes[states.index(e["limit_state"].name)][0]
         colour = COLORS[cases.index(e["case"]) % len(COLORS)]
         grid = e["grid"]
-        ax.plot(levels / G, e["counts"] / e["records"], "o", ms=3.5, color=colour)
+        if e["counts"] is not None:
+            ax.plot(levels / G, e["counts"] / e["records"], "o", ms=3.5, color=colour)
+        else:  # hunt-and-fill: the fraction of records whose first exceedance is below
+            first = np.sort(e["first"][np.isfinite(e["first"])])
+            ax.plot(first / G, np.arange(1, len(first) + 1) / e["records"], "o", ms=3.5,
+                    color=colour)
         fit, band = e["msa"]
         if fit is not None:
             ax.plot(grid / G, fragility.probability(fit, grid), color=colour, lw=1.2,
@@ -862,10 +868,15 @@ def fragility_curves(out_dir, scenario, s, fits):
                           f"{fit.dispersion:.2f}")
             if band is not None:
                 ax.fill_between(grid / G, band.low, band.high, color=colour, alpha=0.15, lw=0)
-        fit, _ = e["ida"]
+        fit, band = e["ida"]
         if fit is not None:
+            hunt = e["counts"] is None  # the closed form is the only fit: labelled, its band
             ax.plot(grid / G, fragility.probability(fit, grid), color=colour, lw=1.0,
-                    ls=(0, (4, 2)))
+                    ls=(0, (4, 2)),
+                    label=f"{plain(e['case'])}: θ = {fit.median / G:.3g} g, β = "
+                          f"{fit.dispersion:.2f}" if hunt else None)
+            if hunt and band is not None:
+                ax.fill_between(grid / G, band.low, band.high, color=colour, alpha=0.15, lw=0)
     for ax, name in zip(axes[:, 0], states):
         ax.set_title(plain(name), fontsize=9, loc="left")
         ax.set_ylim(-0.02, 1.02)
@@ -874,7 +885,10 @@ def fragility_curves(out_dir, scenario, s, fits):
         if ax.get_legend_handles_labels()[0]:  # a limit state without any fit has no entry
             ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
                       borderaxespad=0)
-    _suptitle(fig, "Fragility: stripes' maximum likelihood (solid, band: bootstrap over the "
+    _suptitle(fig, "Fragility by hunt-and-fill: IDA closed form (dashed, band: bootstrap over "
+              f"the records, {s.confidence:.0%}), dots: fraction of records at their first "
+              "exceedance" if s.method == "hunt" else
+              "Fragility: stripes' maximum likelihood (solid, band: bootstrap over the "
               f"records, {s.confidence:.0%}), IDA closed form (dashed), dots: fraction "
               "exceeding", scenario.description)
     return save(fig, out_dir, "fragility")

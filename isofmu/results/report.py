@@ -779,16 +779,25 @@ def _design_checks(checks):
 def _ida(summary, folder):
     ida = summary["ida"]
     levels = ida["levels_g"]
-    parts = [f"<p>{len(summary['records'])} records scaled to {len(levels)} stripes of "
-             f"{_e(ida['measure'])} from {levels[0]:.4g} g to {levels[-1]:.4g} g through "
+    if ida.get("scheme") == "hunt":
+        h = ida["hunt"]
+        scaled = (f"scaled by hunt-and-fill in {_e(ida['measure'])} (from "
+                  f"{h['start_m_s2'] / _G:.4g} g, first step {h['step_m_s2'] / _G:.4g} g "
+                  f"growing {h['growth']:.4g}x, tolerance {h['tolerance_m_s2'] / _G:.4g} g, "
+                  f"at most {h['max_runs']} runs a record and case)")
+    else:
+        scaled = (f"scaled to {len(levels)} stripes of {_e(ida['measure'])} from "
+                  f"{levels[0]:.4g} g to {levels[-1]:.4g} g")
+    parts = [f"<p>{len(summary['records'])} records {scaled} through "
              f"{len(summary['cases'])} cases: {summary['runs']} runs on "
              f"{_e(summary['executor'])} in {summary['wall_time_s']:.2f} s. "
              f"{_e(ida['method'])}; the band: a bootstrap over the records "
              f"({ida['bootstrap']['samples']} draws, {ida['bootstrap']['confidence']:.0%}).</p>"]
     parts += ["<h2>Fragility</h2>"]
     rows = []
+    methods = ("ida",) if ida.get("scheme") == "hunt" else ("ida", "msa")  # no stripes
     for f in summary["fragility"]:
-        for method in ("ida", "msa"):
+        for method in methods:
             e = f[method]
             if "none" in e:
                 rows.append((f["case"], f["limit_state"], method, "—", "—", "—", e["none"]))
@@ -800,7 +809,10 @@ def _ida(summary, folder):
                          if band else "—", ""))
     parts.append(_table(["case", "limit state", "fit", "median θ [g]", "dispersion β",
                          "θ band [g]", "note"], rows, numeric={3, 4, 5}))
-    parts.append(_figure(folder, "fragility", "Per limit state and case: the stripes' "
+    parts.append(_figure(folder, "fragility", "Per limit state and case: the IDA closed form "
+                         "(dashed) on the first exceedances found by hunt-and-fill, with its "
+                         "bootstrap band (dots: the fraction of records exceeded by then)." if methods == ("ida",) else
+                         "Per limit state and case: the stripes' "
                          "maximum-likelihood lognormal (solid) with its bootstrap band, the IDA "
                          "closed form (dashed), the fraction of records exceeding (dots)."))
     parts += ["<h2>IDA curves</h2>",
