@@ -23,6 +23,16 @@ def test_no_include_circle_between_c_sources():
     assert len(rooms) >= 3 and house.circles(rooms) == []
 
 
+def test_the_fmi_standard_header_is_not_the_structure_face_room():
+    """fmi2_common.c (the plumbing both native faces share) includes the standard's
+    fmi2Functions.h and the faces include fmi2_common.h: before, the standard header counted as
+    the room fmi2Functions (the structure's face) and made a circle that is not there."""
+    rooms = house.c_rooms()
+    assert rooms["fmi2_common"] == {"messages"}
+    assert {"fmi2_common", "model", "messages"} <= rooms["fmi2Functions"]
+    assert {"fmi2_common", "messages", "sampler"} <= rooms["source"]
+
+
 def test_a_circle_is_found_where_there_is_one():
     assert house.circles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
     assert house.floors({"a": set(), "b": {"a"}, "c": {"b", "a"}}) == {"a": 0, "b": 1, "c": 2}

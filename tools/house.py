@@ -72,15 +72,19 @@ def python_arrows(modules):
 
 
 def c_rooms():
-    """{room: set of rooms it includes} of fmu_src/native (x.c and x.h are the room x)."""
+    """{room: set of rooms it includes} of fmu_src/native (x.c and x.h are the room x). Only
+    the folder's own headers are arrows: the FMI standard's fmi2Functions.h (fmpy's c-code)
+    is not the room fmi2Functions (the native structure's face), nor are generated headers
+    (interface.h, ...) rooms."""
     folder = ROOT / "fmu_src" / "native"
+    own = {path.stem for path in folder.glob("*.h")}
     arrows = {}
     for path in sorted(folder.glob("*.[ch]")):
         room = path.stem
         targets = arrows.setdefault(room, set())
         for line in path.read_text("utf-8").splitlines():
             m = re.match(r'\s*#\s*include\s+"([^"]+)\.h"', line)
-            if m and m.group(1) != room:
+            if m and m.group(1) != room and m.group(1) in own:
                 targets.add(m.group(1))
     return arrows
 

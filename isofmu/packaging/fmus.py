@@ -34,16 +34,19 @@ NATIVE_CO_SIMULATION = {
 #: the native source's (fmu_src/native/source.c): no inputs, so nothing to interpolate
 NATIVE_SOURCE_CO_SIMULATION = {**NATIVE_CO_SIMULATION, "canInterpolateInputs": "false"}
 #: the C rooms of the native kernel (fmu_src/native/, each a .c and its .h; includes point
-#: down this list): the native FMU is them and its FMI face (shipped in its sources/ as well),
-#: the engine library (dist/isofmu_engine.so, host tools through ctypes) them and engine.c
+#: down this list): the native FMU is them, the FMI 2.0 plumbing both native FMUs share
+#: (fmi2_common.c) and its FMI face (shipped in its sources/ as well), the engine library (dist/isofmu_engine.so, host tools through ctypes) them and engine.c
 KERNEL_ROOMS = ("linalg", "messages", "kernel", "laws", "bearings", "model")
-NATIVE_SOURCES = tuple(f"{room}.c" for room in KERNEL_ROOMS) + ("fmi2Functions.c",)
-NATIVE_HEADERS = tuple(f"{room}.h" for room in KERNEL_ROOMS)
-ENGINE_SOURCES = tuple(f"{room}.c" for room in KERNEL_ROOMS) + ("engine.c",)
-ENGINE_HEADERS = NATIVE_HEADERS + ("engine.h",)
-#: the native ground-motion source: the sampler's C twin, its FMI face, the shared messages
-SOURCE_NATIVE_SOURCES = ("messages.c", "sampler.c", "source.c")
-SOURCE_NATIVE_HEADERS = ("messages.h", "sampler.h")
+KERNEL_SOURCES = tuple(f"{room}.c" for room in KERNEL_ROOMS)
+KERNEL_HEADERS = tuple(f"{room}.h" for room in KERNEL_ROOMS)
+NATIVE_SOURCES = KERNEL_SOURCES + ("fmi2_common.c", "fmi2Functions.c")
+NATIVE_HEADERS = KERNEL_HEADERS + ("fmi2_common.h",)
+ENGINE_SOURCES = KERNEL_SOURCES + ("engine.c",)
+ENGINE_HEADERS = KERNEL_HEADERS + ("engine.h",)
+#: the native ground-motion source: the sampler's C twin, its FMI face, the shared messages and
+#: FMI 2.0 plumbing (fmi2_common.c, also the native structure's)
+SOURCE_NATIVE_SOURCES = ("messages.c", "sampler.c", "fmi2_common.c", "source.c")
+SOURCE_NATIVE_HEADERS = ("messages.h", "sampler.h", "fmi2_common.h")
 #: the engine library's file name on linux64, in dist/ or a wheel's isofmu/engine/lib/
 ENGINE_LIBRARY = "isofmu_engine.so"
 

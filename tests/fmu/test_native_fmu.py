@@ -41,7 +41,7 @@ def test_the_native_fmu_validates_and_has_the_same_interface(native_fmu, fmu_pat
     assert cs.get("canInterpolateInputs") == "true"
     assert [f.get("name") for f in cs.find("SourceFiles")] == [
         "linalg.c", "messages.c", "kernel.c", "laws.c", "bearings.c", "model.c",
-        "fmi2Functions.c"]
+        "fmi2_common.c", "fmi2Functions.c"]
 
 
 def ET_text(element):

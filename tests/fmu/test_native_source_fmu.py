@@ -186,6 +186,40 @@ def test_native_source_refuses_with_fmi2error_and_one_line(native_source_fmu, tm
     wrong.freeLibrary()
 
 
+def test_a_wrong_guid_is_logged_with_both_guids_by_a_logger_that_does_not_format(
+        native_source_fmu, tmp_path):
+    """fmi2Instantiate formats its message itself (fmi2_common.c, as the native structure did):
+    before, the source handed "GUID %s does not match this FMU's %s" and the GUIDs as printf
+    arguments to the host's logger, and a logger that does not format them (a plain ctypes
+    callback here) logged the two %s instead of the GUIDs."""
+    import ctypes
+
+    import fmpy
+    import fmpy.fmi2 as fmi2
+    path, _ = native_source_fmu
+    md = fmpy.read_model_description(str(path))
+    wrong_guid = "{00000000-0000-0000-0000-000000000000}"
+    messages = []
+
+    def logger(env, name, status, category, message):
+        messages.append((status, category.decode(), message.decode()))
+    callbacks = fmi2.fmi2CallbackFunctions()
+    callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(logger)
+    libc = ctypes.CDLL(None)
+    libc.calloc.restype, libc.calloc.argtypes = ctypes.c_void_p, [ctypes.c_size_t] * 2
+    libc.free.argtypes = [ctypes.c_void_p]
+    callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(libc.calloc)
+    callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(libc.free)
+    wrong = fmi2.FMU2Slave(guid=wrong_guid, unzipDirectory=fmpy.extract(str(path), str(tmp_path)),
+                           modelIdentifier=md.coSimulation.modelIdentifier,
+                           instanceName="wrong guid")
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        wrong.instantiate(callbacks=callbacks)
+    wrong.freeLibrary()
+    assert messages == [(3, "logStatusError", f"fmi2Instantiate: GUID {wrong_guid} does not "
+                                              f"match this FMU's {md.guid}")]
+
+
 @pytest.mark.parametrize("content", [
     '{"source": "bad.csv", "dt": -0.02, "accel": [0.0, 1.0]}',
     '{"source": "bad.csv", "dt": 0.02, "accel": [0.5]}',

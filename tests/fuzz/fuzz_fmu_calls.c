@@ -59,7 +59,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
         case 2: status_ok(fmi2ExitInitializationMode(c)); break;
         case 3: case 4: case 5: {  /* steps: the most common call */
             double h = code == 5 ? take_double(&b) : 0.02;
-            unsigned before = ((Instance *)c)->state;
+            unsigned before = ((Instance *)c)->base.state;
             fmi2Status s = fmi2DoStep(c, t, h, fmi2True);
             status_ok(s);
             if (s == fmi2OK) {

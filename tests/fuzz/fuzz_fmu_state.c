@@ -57,7 +57,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     if (fmi2DeSerializeFMUstate(c, (const fmi2Byte *)data, size, &state) == fmi2OK) {
         if (fmi2SetFMUstate(c, state) == fmi2OK) {
             fmi2ValueReference in = VR_GROUND_ACCELERATION;
-            double t = ((Instance *)c)->time;
+            double t = ((Instance *)c)->base.time;
             for (k = 0; k < 3; k++) {
                 fmi2Real u = k == 1 ? -2.5 : 1.0;
                 fmi2SetReal(c, &in, 1, &u);

@@ -33,6 +33,8 @@ from isofmu.packaging.fmus import NATIVE
 FUZZ = TESTS / "fuzz"
 TARGETS = ("fuzz_fmu_state", "fuzz_fmu_calls", "fuzz_engine")
 KERNEL = ("linalg.c", "messages.c", "kernel.c", "laws.c", "bearings.c", "model.c")
+#: what the FMU targets add (they #include fmi2Functions.c for its statics)
+FMU_PLUMBING = ("fmi2_common.c",)
 SECONDS = int(os.environ.get("FUZZ_SECONDS", "30"))
 FLAGS = ["-fsanitize=fuzzer,address,undefined", "-fno-sanitize-recover=all", "-g", "-O1",
          "-std=c99", "-Wall", "-Wextra", "-Werror"]
@@ -51,7 +53,7 @@ def fuzzers(tmp_path_factory):
     fmi = Path(fmpy.__file__).resolve().parent / "c-code"
     out = {}
     for target in TARGETS:
-        extra = ["engine.c"] if target == "fuzz_engine" else []
+        extra = ["engine.c"] if target == "fuzz_engine" else list(FMU_PLUMBING)
         exe = src / target
         build = subprocess.run([clang, *FLAGS, f"-I{src}", f"-I{fmi}", f"-I{FUZZ}", "-o",
                                 str(exe), str(FUZZ / f"{target}.c")]
