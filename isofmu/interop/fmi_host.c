@@ -530,16 +530,6 @@ static struct {
     double *x, *dx, *z, *z_before;
 } me;
 
-static void me_allocate(const MeCalls *calls)
-{
-    me.calls = calls;
-    me.t = host.t0;
-    me.x = xcalloc(host.nx, sizeof *me.x);
-    me.dx = xcalloc(host.nx, sizeof *me.dx);
-    me.z = xcalloc(host.nz, sizeof *me.z);
-    me.z_before = xcalloc(host.nz, sizeof *me.z_before);
-}
-
 /* the event iteration in Event Mode (super-dense time), then Continuous-Time Mode; the states
  * read again if the FMU changed them (and always at the start) */
 static void me_event_iteration(int first)
@@ -601,25 +591,31 @@ static void me_step(double t, double h)
     }
 }
 
+/* ExitInitializationMode leaves an ME FMU in Event Mode (FMI 2.0 sec. 3.2.3, FMI 3.0 fig. 39):
+ * the solver's arrays, then the first event iteration; calls: the face's */
+static void me_start(const MeCalls *calls)
+{
+    me.calls = calls;
+    me.t = host.t0;
+    me.x = xcalloc(host.nx, sizeof *me.x);
+    me.dx = xcalloc(host.nx, sizeof *me.dx);
+    me.z = xcalloc(host.nz, sizeof *me.z);
+    me.z_before = xcalloc(host.nz, sizeof *me.z_before);
+    me_event_iteration(1);
+}
+
+/* An ME call on the instance with an array of host.nx or host.nz values, the same in FMI 2.0
+ * and 3.0 but for the API (f2, f3), the prefix of the call's name and the function's name. */
+#define ARRAY_CALL(function, api, prefix, call, array, n)                                     \
+    static void function(array v) { check(api.call(api.c, v, host.n), prefix #call); }
+
 /* -- the FMI 2.0 Model Exchange Face -------------------------------------------------------- */
 
 static void f2me_set_time(double t) { check(f2.SetTime(f2.c, t), "fmi2SetTime"); }
-static void f2me_set_states(const double *x)
-{
-    check(f2.SetContinuousStates(f2.c, x, host.nx), "fmi2SetContinuousStates");
-}
-static void f2me_get_states(double *x)
-{
-    check(f2.GetContinuousStates(f2.c, x, host.nx), "fmi2GetContinuousStates");
-}
-static void f2me_get_derivatives(double *dx)
-{
-    check(f2.GetDerivatives(f2.c, dx, host.nx), "fmi2GetDerivatives");
-}
-static void f2me_get_indicators(double *z)
-{
-    check(f2.GetEventIndicators(f2.c, z, host.nz), "fmi2GetEventIndicators");
-}
+ARRAY_CALL(f2me_set_states, f2, "fmi2", SetContinuousStates, const double *, nx)
+ARRAY_CALL(f2me_get_states, f2, "fmi2", GetContinuousStates, double *, nx)
+ARRAY_CALL(f2me_get_derivatives, f2, "fmi2", GetDerivatives, double *, nx)
+ARRAY_CALL(f2me_get_indicators, f2, "fmi2", GetEventIndicators, double *, nz)
 static void f2me_completed_step(int *enter, int *stop)
 {
     fmi2Boolean e = fmi2False, s = fmi2False;
@@ -648,12 +644,10 @@ static const MeCalls F2ME_CALLS = {f2me_set_time, f2me_set_states, f2me_get_stat
                                    f2me_completed_step, f2me_enter_event_mode, f2me_update,
                                    f2me_enter_ct_mode};
 
-/* ExitInitializationMode leaves an ME FMU in Event Mode: the first event iteration */
 static void f2me_exit_init(void)
 {
     f2_exit_init();
-    me_allocate(&F2ME_CALLS);
-    me_event_iteration(1);
+    me_start(&F2ME_CALLS);
 }
 
 static const Face FMI2_ME = {"fmi2", "Euler step (fmi2GetDerivatives, fmi2SetTime, "
@@ -822,23 +816,10 @@ static const Face FMI3_CS = {"fmi3", "fmi3DoStep", PLATFORM3, 0, f3_load, f3_ins
                              f3_free_instance};
 
 static void f3me_set_time(double t) { check(f3.SetTime(f3.c, t), "fmi3SetTime"); }
-static void f3me_set_states(const double *x)
-{
-    check(f3.SetContinuousStates(f3.c, x, host.nx), "fmi3SetContinuousStates");
-}
-static void f3me_get_states(double *x)
-{
-    check(f3.GetContinuousStates(f3.c, x, host.nx), "fmi3GetContinuousStates");
-}
-static void f3me_get_derivatives(double *dx)
-{
-    check(f3.GetContinuousStateDerivatives(f3.c, dx, host.nx),
-          "fmi3GetContinuousStateDerivatives");
-}
-static void f3me_get_indicators(double *z)
-{
-    check(f3.GetEventIndicators(f3.c, z, host.nz), "fmi3GetEventIndicators");
-}
+ARRAY_CALL(f3me_set_states, f3, "fmi3", SetContinuousStates, const double *, nx)
+ARRAY_CALL(f3me_get_states, f3, "fmi3", GetContinuousStates, double *, nx)
+ARRAY_CALL(f3me_get_derivatives, f3, "fmi3", GetContinuousStateDerivatives, double *, nx)
+ARRAY_CALL(f3me_get_indicators, f3, "fmi3", GetEventIndicators, double *, nz)
 static void f3me_completed_step(int *enter, int *stop)
 {
     fmi3Boolean e = fmi3False, s = fmi3False;
@@ -870,12 +851,10 @@ static const MeCalls F3ME_CALLS = {f3me_set_time, f3me_set_states, f3me_get_stat
                                    f3me_completed_step, f3me_enter_event_mode, f3me_update,
                                    f3me_enter_ct_mode};
 
-/* ExitInitializationMode leaves an ME FMU in Event Mode (FMI 3.0 fig. 39) */
 static void f3me_exit_init(void)
 {
     f3_exit_init();
-    me_allocate(&F3ME_CALLS);
-    me_event_iteration(1);
+    me_start(&F3ME_CALLS);
 }
 
 static const Face FMI3_ME = {"fmi3", "Euler step (fmi3GetContinuousStateDerivatives, "
