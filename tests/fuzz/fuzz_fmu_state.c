@@ -8,28 +8,8 @@
  */
 #include "fmi2Functions.c"  /* its statics: the Snapshot layout and its checksum */
 
-#include "fuzz_common.h"
+#include "fuzz_fmi.h"
 
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                   fmi2String category, fmi2String message, ...) {
-    (void)env; (void)name; (void)status; (void)category;
-    if (strlen(message) >= 1024) fuzz_fail("a log message longer than the FMU's buffer");
-}
-
-static void *allocate(size_t n, size_t size) { return calloc(n, size); }
-
-static const fmi2CallbackFunctions CALLBACKS = {logger, allocate, free, NULL, NULL};
-
-static void outputs_finite(fmi2Component c) {
-    fmi2ValueReference vr[N_VR];
-    fmi2Real value[N_VR];
-    size_t n = 0;
-    int j;
-    for (j = VR_FIRST_OUTPUT; j <= VR_LAST_OUTPUT; j++) vr[n++] = (fmi2ValueReference)j;
-    if (fmi2GetReal(c, vr, n, value) != fmi2OK) fuzz_fail("fmi2GetReal of the outputs");
-    for (j = 0; j < (int)n; j++)
-        if (!isfinite(value[j])) fuzz_fail("an output not finite after fmi2OK");
-}
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     fmi2Component c;
