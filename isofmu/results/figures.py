@@ -90,8 +90,10 @@ def save(fig, out_dir, stem):
         plt.close(fig)
 
 
-#: the drawing a ``drawn`` call hands to its forked workers (inherited, never pickled)
+#: the drawing a ``drawn`` call hands to its forked workers (inherited, never pickled), and how
+#: many it forks at most (1: drawn in turn in this process)
 _jobs = []
+WORKERS = 2
 
 
 def _draw_job(i):
@@ -109,8 +111,9 @@ def drawn(jobs, first=()):
     import multiprocessing
     import os
     jobs = list(jobs)
-    workers = min(2, len(jobs), len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-                  else os.cpu_count() or 1)
+    cores = (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else
+             os.cpu_count() or 1)
+    workers = min(WORKERS, len(jobs), cores)
     if workers < 2 or "fork" not in multiprocessing.get_all_start_methods():
         return [f for fn, args in jobs for f in fn(*args)]
     _plt()  # imported before the fork: each worker starts with it

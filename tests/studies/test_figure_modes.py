@@ -61,3 +61,23 @@ def test_a_bad_figures_mode_is_one_line(tmp_path, capsys):
     assert isofmu_run(path, "--quiet", "--out", tmp_path / "o") == 2
     err = capsys.readouterr().err.strip()
     assert "figures = 'some'" in err and len(err.splitlines()) == 1
+
+
+def test_figures_drawn_side_by_side_are_the_bytes_drawn_in_turn(tmp_path, fmu_path, monkeypatch):
+    """figures.drawn forks two workers for a run's figures: the files, their order in the
+    summary and report.html are those of drawing every figure in this process (WORKERS = 1)."""
+    import os
+    from isofmu.results import figures
+    assert len(os.sched_getaffinity(0)) >= 2  # else nothing forks and this proves nothing
+    path = write_scenario(tmp_path, SCENARIO.format(report="") + '[[case]]\nname = "fixed"\n'
+                          'fixed_base = true\n')
+    outs = {}
+    for workers in (1, 2):
+        monkeypatch.setattr(figures, "WORKERS", workers)
+        outs[workers] = tmp_path / f"w{workers}"
+        assert isofmu_run(path, "--quiet", "--out", outs[workers], "--fmu", fmu_path) == 0
+    names = figures_in(outs[1])
+    assert len(names) >= 6 and figures_in(outs[2]) == names
+    for name in names + ["report.html"]:
+        assert (outs[1] / name).read_bytes() == (outs[2] / name).read_bytes(), name
+    assert summary_of(outs[1])["files"] == summary_of(outs[2])["files"]

@@ -59,6 +59,7 @@ def spy(monkeypatch):
         seen[stem] = snapshot(fig)
         return real(fig, out_dir, stem)
     monkeypatch.setattr(figures, "save", save)
+    monkeypatch.setattr(figures, "WORKERS", 1)  # snapshots taken here, not in forked workers
     return seen
 
 
@@ -69,6 +70,7 @@ def elcentro_figures(fmu_path, tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         seen = {}
         real = figures.save
+        mp.setattr(figures, "WORKERS", 1)  # snapshots taken here, not in forked workers
         mp.setattr(figures, "save",
                    lambda fig, d, stem: (seen.__setitem__(stem, snapshot(fig)),
                                          real(fig, d, stem))[1])
