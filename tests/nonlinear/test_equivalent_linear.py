@@ -461,13 +461,15 @@ def test_a_run_linearises_without_the_loop_outputs_and_a_stuck_slider_is_a_fixed
 def test_a_diverging_bouc_wen_set_is_not_blamed_on_friction(command, capsys):
     """Before: beta = -10, gamma = 10.5 (beta + gamma > 0, accepted) said "Bouc-Wen with
     friction coefficient 0.05 has no stiffness" -- friction is not a Bouc-Wen parameter. Now
-    the message names the law's own parameters (or the law refuses the set, naming beta)."""
+    the law refuses the set as outside its admissible range (beta >= |gamma|, issue 20 item 4),
+    naming both of its parameters."""
     law = dict(LEAD_RUBBER, **{"bearing.model": 5, "bearing.bouc_wen_beta": -10.0,
                                "bearing.bouc_wen_gamma": 10.5})
     assert cli.main([command, *law_args(law), "--displacement", "0.1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err, err
-    assert "friction" not in err and "bouc_wen_beta" in err and "-10" in err, err
+    assert "friction" not in err, err
+    assert "bearing.bouc_wen_gamma = 10.5: must be <= beta = -10.0" in err, err
 
 
 def test_the_headline_damping_is_the_design_value_and_forces_are_taken_at_the_peaks():

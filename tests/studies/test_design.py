@@ -43,9 +43,11 @@ def test_design_from_a_scenario_and_bad_input(tmp_path, capsys):
 
 @pytest.mark.parametrize("param,words", [
     ("bearing.stiffness=0", "bearings without stiffness leave the base free"),
-    ("structure.mass=1e-300", "out of range"),   # k_s/m_s overflows when squared (eq. 22.12)
-    ("base.mass=1e-320", "out of range"),        # a subnormal mass: k_b/m_b is infinite
-    ("bearing.stiffness=1e308", "out of range"),
+    # k_s/m_s overflows when squared (eq. 22.12), a subnormal mass (k_b/m_b infinite), a
+    # bearing 1e308 N/m: since issue 20 (item 3) the conditioning bound refuses them first
+    ("structure.mass=1e-300", "structure.mass = 1e-300: must be such that its fastest mode"),
+    ("base.mass=1e-320", "base.mass = 1e-320: must be such that its fastest mode"),
+    ("bearing.stiffness=1e308", "bearing.stiffness = 1e+308: must be such that its fastest"),
 ])
 def test_design_refuses_parameters_without_a_guideline_in_one_line(param, words, capsys):
     """Valid FMU parameters for which eq. 22.12/22.26 give no finite answer: one line, exit 2
