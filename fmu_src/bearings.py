@@ -483,6 +483,8 @@ def smooth_stepper(p, h):
 
     (k0, k1, k2), (c0, c1, c2), (m0, m1, m2) = k, c, m
     phi = bw.phi
+    #: reciprocals multiplied, not divided by, in every rhs (the C twin's b->inv_m, inv_a)
+    r0, r1, r2, r_a = 1.0 / m0, 1.0 / m1, 1.0 / m2, 1.0 / a_bw
     budget = bw_budget(n)
     spent = [0]
     over = (f"the Bouc-Wen bearing needed more than {budget} RK4 substeps in one step (its bound "
@@ -497,8 +499,8 @@ def smooth_stepper(p, h):
         f2 = (k2[0] * x0 + c2[0] * v0) + (k2[1] * x1 + c2[1] * v1) + (k2[2] * x2 + c2[2] * v2)
         f2 += k_h * z
         dz = v2 * phi(z, v2)
-        return [v0, v1, v2, -f0 / m0 - ag, -f1 / m1 - ag, -f2 / m2 - ag, dz,
-                k_h * z * (v2 - dz / a_bw)]
+        return [v0, v1, v2, -f0 * r0 - ag, -f1 * r1 - ag, -f2 * r2 - ag, dz,
+                k_h * z * (v2 - dz * r_a)]
 
     def rk4(y, k1, a0, r, hs):
         """One RK4 step from y whose slope there, k1 = rhs(y, a0), is given (a halved step's

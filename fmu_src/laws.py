@@ -165,8 +165,13 @@ class BoucWenMaterial:
         bearings.smooth_stepper, the Newmark update and the cycle all call it. A power past
         the largest double is inf, as C's pow (Python's would raise OverflowError)."""
         psi = self.gamma + self.beta * (1.0 if dx * z > 0.0 else -1.0)
+        u = abs(z) / self.d_y
+        if self.n == 1.0:  # the usual n without pow (slow): u, u * u (as the C twin)
+            return self.a - u * psi
+        if self.n == 2.0:
+            return self.a - u * u * psi
         try:
-            return self.a - (abs(z) / self.d_y) ** self.n * psi
+            return self.a - u ** self.n * psi
         except OverflowError:
             return self.a - math.inf * psi
 

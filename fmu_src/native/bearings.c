@@ -112,6 +112,8 @@ void bearing_init(Bearing *b, const double *r, const int *i, const Structure *st
         kernel_matrices(&tangent, r, b->mat.k_lin + b->mat.k_h * b->mat.a, 0);
         kernel_state_space(&tangent, a, unused);
         b->rho = linalg_balanced_norm(N_STATE, a);
+        for (p = 0; p < 3; p++) b->inv_m[p] = 1.0 / b->mx.m[p];
+        b->inv_a = 1.0 / b->mat.a;
         return;
     }
     for (stick = 0; stick < 2; stick++) {  /* the stiffest mode's balanced norm */
@@ -388,9 +390,9 @@ static void smooth_rhs(const Bearing *b, const double *y, double ag, double *dy)
     f[2] += b->mat.k_h * y[6];
     dz = y[5] * b->mat.law->phi(&b->mat, y[6], y[5], NULL);
     dy[0] = y[3]; dy[1] = y[4]; dy[2] = y[5];
-    for (p = 0; p < 3; p++) dy[3 + p] = -f[p] / b->mx.m[p] - ag;
+    for (p = 0; p < 3; p++) dy[3 + p] = -f[p] * b->inv_m[p] - ag;
     dy[6] = dz;
-    dy[7] = b->mat.k_h * y[6] * (y[5] - dz / b->mat.a);
+    dy[7] = b->mat.k_h * y[6] * (y[5] - dz * b->inv_a);
 }
 
 /* one RK4 step from y whose slope at the start, k1 = rhs(y, a0), is given (a halved step's

@@ -29,6 +29,7 @@ typedef struct {
     int smooth, rigid, free_, newmark, newmark_start, substeps;
     double c_b, m_b, k_s, c_s, rho, gamma, beta;
     Matrices mx;                            /* eq. 22.11 with k_b = k_lin */
+    double inv_m[3], inv_a;                 /* smooth: 1 / m and 1 / A (smooth_rhs multiplies) */
     double aug[2][BEARING_NW][BEARING_NW];  /* w' = aug w; [1] elastic or stuck, [0] slipping */
     double ev_rows[3][2][BEARING_NW];       /* event functions g = row . w + off >= 0 per mode */
     double ev_off[3][2];                    /* (indexed by mode + 1) */

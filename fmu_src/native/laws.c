@@ -142,10 +142,13 @@ static void bouc_wen_constants(Material *m, const double *r, const int *i) {
     m->z_max = m->d_y * pow(m->a / (m->beta + m->gamma), 1.0 / m->n);
 }
 
-/* Wen's Phi = A - |z / D_y|^n (gamma + beta sgn(dx z)) (OpenSeesPy's signum: -1 at 0) */
+/* Wen's Phi = A - |z / D_y|^n (gamma + beta sgn(dx z)) (OpenSeesPy's signum: -1 at 0); n = 1
+ * and 2 as u and u * u (exact and correctly rounded, as laws.py's phi; pow was most of the
+ * RK4's time) */
 static double bouc_wen_phi(const Material *m, double z, double dx, double *dphi) {
     double psi = m->gamma + m->beta * (dx * z > 0.0 ? 1.0 : -1.0);
-    double u = fabs(z) / m->d_y, phi = m->a - pow(u, m->n) * psi;
+    double u = fabs(z) / m->d_y;
+    double phi = m->a - (m->n == 1.0 ? u : m->n == 2.0 ? u * u : pow(u, m->n)) * psi;
     if (dphi)
         *dphi = z == 0.0 ? 0.0
                          : -m->n * pow(u, m->n - 1.0) * psi / m->d_y * (z > 0.0 ? 1.0 : -1.0);

@@ -272,6 +272,21 @@ def test_bearing_steps_equal_the_python_kernel_over_el_centro(native, elcentro_s
             or p["bearing.friction_coefficient"] < 0.03 or law in (2, 5)
 
 
+@pytest.mark.parametrize("integrator", [1, 2])
+@pytest.mark.parametrize("n", [1.0, 2.0])
+def test_bouc_wen_with_n_1_or_2_is_bit_identical_to_the_python_kernel(native, elcentro_scaled,
+                                                                     n, integrator):
+    """Phi's power |z/D_y|^n is u and u * u for n = 1 and 2 in both twins (not pow, which was
+    most of the RK4's time; random_bearing draws n from a continuum, so never these): every
+    output of the lead-rubber bearing over El Centro equal bit for bit, both integrators."""
+    _, a = elcentro_scaled
+    p = random_bearing(np.random.default_rng(int(10 * n) + integrator), 5, integrator, 1)
+    p["bearing.bouc_wen_n"] = n
+    got, want = twin_runs(native, p, a, 500, slopes=True)
+    assert np.array_equal(got, want)
+    assert np.max(np.abs(want[:, interface.OUTPUT_NAMES.index("bearing.slip_state")])) > 0.5
+
+
 @pytest.mark.parametrize("params", [
     {"bearing.model": 7}, {"bearing.model": 0}, {"bearing.model": 2, "bearing.yield_force": 0.0},
     {"bearing.model": 2, "bearing.yield_force": math.nan},
