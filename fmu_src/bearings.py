@@ -40,7 +40,7 @@ Centro); Newmark-beta the backward-Euler z of OpenSees' BoucWen with its consist
 
 import math
 
-from .constants import (BW_BUDGET, BW_DEPTH, BW_MAX_STEPS, BW_RATE, BW_RHO_STEPS, BW_SPLIT, EVENT_TOL,
+from .constants import (BW_BUDGET, BW_CROSS_DEPTH, BW_DEPTH, BW_MAX_STEPS, BW_RATE, BW_RHO_STEPS, BW_SPLIT, EVENT_TOL,
                         MAX_EVENTS, MAX_SUBSTEPS, NEWTON_ITERATIONS, NEWTON_TOL, TAYLOR_DEGREE)
 from .kernel import N_OUTPUTS, matrices, output_rows, state_space
 from .laws import SMOOTH, law_of
@@ -464,9 +464,11 @@ def smooth_stepper(p, h):
     on the state (x, v, z, dissipated energy) with a_g the line, at substeps no longer than
     1 / rho (rho: the balanced norm of the state matrix at the initial tangent, as the EPP
     laws), each halved while it moves z by more than BW_SPLIT of z_max (the material's z_max,
-    A = Phi(0) and sharpness n set the refinement). Not exact: RK4's error is
-    below 1e-6 of every peak on El Centro (measured against 16 times the substeps in the
-    tests), and OpenSees' BoucWen agrees to 0.5 %."""
+    A = Phi(0) and sharpness n set the refinement) or is too long for z's stiffness, down to
+    2^-BW_DEPTH, and while it crosses v_b = 0 or z = 0 down to 2^-BW_CROSS_DEPTH. Not exact:
+    RK4's error is below 4e-6 of every history's peak on El Centro (3.4e-6 against 16 times
+    the substeps), within 1e-5 of scipy's DOP853 (the tests), and OpenSees' BoucWen agrees to
+    0.5 %."""
     bw = law_of(p).material(p)
     q = dict(p, **{"bearing.stiffness": bw.k_lin, "fixed_base": False})
     m, k, c = matrices(q)
@@ -516,9 +518,9 @@ def smooth_stepper(p, h):
         if spent[0] > budget:
             raise _OverBudget
         y1 = rk4(y, k1, a0, r, hs)
-        if depth < BW_DEPTH and (abs(y1[6] - y[6]) > split or y1[5] * y[5] < 0.0
-                                 or y1[6] * y[6] < 0.0
-                                 or hs * max(abs(y[5]), abs(y1[5])) > stiff):
+        if depth < BW_DEPTH and (abs(y1[6] - y[6]) > split
+                                 or hs * max(abs(y[5]), abs(y1[5])) > stiff) \
+                or depth < BW_CROSS_DEPTH and (y1[5] * y[5] < 0.0 or y1[6] * y[6] < 0.0):
             half = 0.5 * hs
             mid = advance(y, k1, a0, r, half, depth + 1)
             y1 = advance(mid, rhs(mid, a0 + r * half), a0 + r * half, r, half, depth + 1)

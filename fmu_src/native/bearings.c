@@ -17,8 +17,8 @@
 #define XB 2
 #define VB 5
 /* the smooth family (BW_* of constants.h): RK4 substeps halved while they move z by more than
- * BW_SPLIT z_max, cross v_b = 0 or z = 0, or are too long for z's stiffness, to depth
- * BW_DEPTH; BW_RHO_STEPS RK4 substeps per 1 / rho */
+ * BW_SPLIT z_max or are too long for z's stiffness, to depth BW_DEPTH, while they cross v_b = 0
+ * or z = 0 to depth BW_CROSS_DEPTH; BW_RHO_STEPS RK4 substeps per 1 / rho */
 
 static const int XP = VR_BEARING_PLASTIC_DISPLACEMENT - VR_FIRST_OUTPUT;
 static const int MODE = VR_BEARING_SLIP_STATE - VR_FIRST_OUTPUT;
@@ -410,19 +410,19 @@ static void smooth_rk4(const Bearing *b, const double *y, const double *k1, doub
     for (p = 0; p < 8; p++) out[p] = y[p] + hs / 6.0 * (k1[p] + 2.0 * k2[p] + 2.0 * k3[p] + k4[p]);
 }
 
-/* an RK4 step, halved while it moves z by more than BW_SPLIT z_max, crosses v_b = 0 or z = 0
- * or is too long for z's stiffness near its bound (bearings.py's smooth_stepper); k1: the
- * slope at y */
+/* an RK4 step, halved while it moves z by more than BW_SPLIT z_max or is too long for z's
+ * stiffness near its bound (to depth BW_DEPTH), or crosses v_b = 0 or z = 0 (to BW_CROSS_DEPTH;
+ * bearings.py's smooth_stepper); k1: the slope at y */
 static void smooth_advance(const Bearing *b, const double *y, const double *k1, double a0,
                            double r, double hs, int depth, long *spent, long budget,
                            double *out) {
     double y1[8];
     if (++*spent > budget) return;  /* past the step's budget: the step is discarded */
     smooth_rk4(b, y, k1, a0, r, hs, y1);
-    if (depth < BW_DEPTH && (fabs(y1[6] - y[6]) > BW_SPLIT * b->mat.z_max || y1[5] * y[5] < 0.0
-                             || y1[6] * y[6] < 0.0
-                             || hs * (fabs(y[5]) > fabs(y1[5]) ? fabs(y[5]) : fabs(y1[5]))
-                                > BW_RATE * b->mat.z_max / (b->mat.n * b->mat.a))) {
+    if ((depth < BW_DEPTH && (fabs(y1[6] - y[6]) > BW_SPLIT * b->mat.z_max
+                              || hs * (fabs(y[5]) > fabs(y1[5]) ? fabs(y[5]) : fabs(y1[5]))
+                                 > BW_RATE * b->mat.z_max / (b->mat.n * b->mat.a)))
+        || (depth < BW_CROSS_DEPTH && (y1[5] * y[5] < 0.0 || y1[6] * y[6] < 0.0))) {
         double half = 0.5 * hs, mid[8], k_mid[8];
         smooth_advance(b, y, k1, a0, r, half, depth + 1, spent, budget, mid);
         if (*spent > budget) return;
