@@ -40,7 +40,7 @@ Centro); Newmark-beta the backward-Euler z of OpenSees' BoucWen with its consist
 
 import math
 
-from .constants import (BW_BUDGET, BW_DEPTH, BW_MAX_STEPS, BW_RATE, BW_RHO_STEPS, BW_SPLIT, EVENT_TOL,
+from .constants import (BW_BUDGET, BW_CROSS_DEPTH, BW_DEPTH, BW_MAX_STEPS, BW_RATE, BW_RHO_STEPS, BW_SPLIT, EVENT_TOL,
                         MAX_EVENTS, MAX_SUBSTEPS, NEWTON_ITERATIONS, NEWTON_TOL, TAYLOR_DEGREE)
 from .kernel import N_OUTPUTS, matrices, output_rows, state_space
 from .laws import SMOOTH, law_of
@@ -464,9 +464,11 @@ def smooth_stepper(p, h):
     on the state (x, v, z, dissipated energy) with a_g the line, at substeps no longer than
     1 / rho (rho: the balanced norm of the state matrix at the initial tangent, as the EPP
     laws), each halved while it moves z by more than BW_SPLIT of z_max (the material's z_max,
-    A = Phi(0) and sharpness n set the refinement). Not exact: RK4's error is
-    below 1e-6 of every peak on El Centro (measured against 16 times the substeps in the
-    tests), and OpenSees' BoucWen agrees to 0.5 %."""
+    A = Phi(0) and sharpness n set the refinement) or is too long for z's stiffness, down to
+    2^-BW_DEPTH, and while it crosses v_b = 0 or z = 0 down to 2^-BW_CROSS_DEPTH. Not exact:
+    RK4's error is below 4e-6 of every history's peak on El Centro (3.4e-6 against 16 times
+    the substeps), within 1e-5 of scipy's DOP853 (the tests), and OpenSees' BoucWen agrees to
+    0.5 %."""
     bw = law_of(p).material(p)
     q = dict(p, **{"bearing.stiffness": bw.k_lin, "fixed_base": False})
     m, k, c = matrices(q)
@@ -483,6 +485,8 @@ def smooth_stepper(p, h):
 
     (k0, k1, k2), (c0, c1, c2), (m0, m1, m2) = k, c, m
     phi = bw.phi
+    #: reciprocals multiplied, not divided by, in every rhs (the C twin's b->inv_m, inv_a)
+    r0, r1, r2, r_a = 1.0 / m0, 1.0 / m1, 1.0 / m2, 1.0 / a_bw
     budget = bw_budget(n)
     spent = [0]
     over = (f"the Bouc-Wen bearing needed more than {budget} RK4 substeps in one step (its bound "
@@ -497,8 +501,8 @@ def smooth_stepper(p, h):
         f2 = (k2[0] * x0 + c2[0] * v0) + (k2[1] * x1 + c2[1] * v1) + (k2[2] * x2 + c2[2] * v2)
         f2 += k_h * z
         dz = v2 * phi(z, v2)
-        return [v0, v1, v2, -f0 / m0 - ag, -f1 / m1 - ag, -f2 / m2 - ag, dz,
-                k_h * z * (v2 - dz / a_bw)]
+        return [v0, v1, v2, -f0 * r0 - ag, -f1 * r1 - ag, -f2 * r2 - ag, dz,
+                k_h * z * (v2 - dz * r_a)]
 
     def rk4(y, k1, a0, r, hs):
         """One RK4 step from y whose slope there, k1 = rhs(y, a0), is given (a halved step's
@@ -514,9 +518,9 @@ def smooth_stepper(p, h):
         if spent[0] > budget:
             raise _OverBudget
         y1 = rk4(y, k1, a0, r, hs)
-        if depth < BW_DEPTH and (abs(y1[6] - y[6]) > split or y1[5] * y[5] < 0.0
-                                 or y1[6] * y[6] < 0.0
-                                 or hs * max(abs(y[5]), abs(y1[5])) > stiff):
+        if depth < BW_DEPTH and (abs(y1[6] - y[6]) > split
+                                 or hs * max(abs(y[5]), abs(y1[5])) > stiff) \
+                or depth < BW_CROSS_DEPTH and (y1[5] * y[5] < 0.0 or y1[6] * y[6] < 0.0):
             half = 0.5 * hs
             mid = advance(y, k1, a0, r, half, depth + 1)
             y1 = advance(mid, rhs(mid, a0 + r * half), a0 + r * half, r, half, depth + 1)

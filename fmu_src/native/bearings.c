@@ -17,8 +17,8 @@
 #define XB 2
 #define VB 5
 /* the smooth family (BW_* of constants.h): RK4 substeps halved while they move z by more than
- * BW_SPLIT z_max, cross v_b = 0 or z = 0, or are too long for z's stiffness, to depth
- * BW_DEPTH; BW_RHO_STEPS RK4 substeps per 1 / rho */
+ * BW_SPLIT z_max or are too long for z's stiffness, to depth BW_DEPTH, while they cross v_b = 0
+ * or z = 0 to depth BW_CROSS_DEPTH; BW_RHO_STEPS RK4 substeps per 1 / rho */
 
 static const int XP = VR_BEARING_PLASTIC_DISPLACEMENT - VR_FIRST_OUTPUT;
 static const int MODE = VR_BEARING_SLIP_STATE - VR_FIRST_OUTPUT;
@@ -112,6 +112,8 @@ void bearing_init(Bearing *b, const double *r, const int *i, const Structure *st
         kernel_matrices(&tangent, r, b->mat.k_lin + b->mat.k_h * b->mat.a, 0);
         kernel_state_space(&tangent, a, unused);
         b->rho = linalg_balanced_norm(N_STATE, a);
+        for (p = 0; p < 3; p++) b->inv_m[p] = 1.0 / b->mx.m[p];
+        b->inv_a = 1.0 / b->mat.a;
         return;
     }
     for (stick = 0; stick < 2; stick++) {  /* the stiffest mode's balanced norm */
@@ -388,9 +390,9 @@ static void smooth_rhs(const Bearing *b, const double *y, double ag, double *dy)
     f[2] += b->mat.k_h * y[6];
     dz = y[5] * b->mat.law->phi(&b->mat, y[6], y[5], NULL);
     dy[0] = y[3]; dy[1] = y[4]; dy[2] = y[5];
-    for (p = 0; p < 3; p++) dy[3 + p] = -f[p] / b->mx.m[p] - ag;
+    for (p = 0; p < 3; p++) dy[3 + p] = -f[p] * b->inv_m[p] - ag;
     dy[6] = dz;
-    dy[7] = b->mat.k_h * y[6] * (y[5] - dz / b->mat.a);
+    dy[7] = b->mat.k_h * y[6] * (y[5] - dz * b->inv_a);
 }
 
 /* one RK4 step from y whose slope at the start, k1 = rhs(y, a0), is given (a halved step's
@@ -408,19 +410,19 @@ static void smooth_rk4(const Bearing *b, const double *y, const double *k1, doub
     for (p = 0; p < 8; p++) out[p] = y[p] + hs / 6.0 * (k1[p] + 2.0 * k2[p] + 2.0 * k3[p] + k4[p]);
 }
 
-/* an RK4 step, halved while it moves z by more than BW_SPLIT z_max, crosses v_b = 0 or z = 0
- * or is too long for z's stiffness near its bound (bearings.py's smooth_stepper); k1: the
- * slope at y */
+/* an RK4 step, halved while it moves z by more than BW_SPLIT z_max or is too long for z's
+ * stiffness near its bound (to depth BW_DEPTH), or crosses v_b = 0 or z = 0 (to BW_CROSS_DEPTH;
+ * bearings.py's smooth_stepper); k1: the slope at y */
 static void smooth_advance(const Bearing *b, const double *y, const double *k1, double a0,
                            double r, double hs, int depth, long *spent, long budget,
                            double *out) {
     double y1[8];
     if (++*spent > budget) return;  /* past the step's budget: the step is discarded */
     smooth_rk4(b, y, k1, a0, r, hs, y1);
-    if (depth < BW_DEPTH && (fabs(y1[6] - y[6]) > BW_SPLIT * b->mat.z_max || y1[5] * y[5] < 0.0
-                             || y1[6] * y[6] < 0.0
-                             || hs * (fabs(y[5]) > fabs(y1[5]) ? fabs(y[5]) : fabs(y1[5]))
-                                > BW_RATE * b->mat.z_max / (b->mat.n * b->mat.a))) {
+    if ((depth < BW_DEPTH && (fabs(y1[6] - y[6]) > BW_SPLIT * b->mat.z_max
+                              || hs * (fabs(y[5]) > fabs(y1[5]) ? fabs(y[5]) : fabs(y1[5]))
+                                 > BW_RATE * b->mat.z_max / (b->mat.n * b->mat.a)))
+        || (depth < BW_CROSS_DEPTH && (y1[5] * y[5] < 0.0 || y1[6] * y[6] < 0.0))) {
         double half = 0.5 * hs, mid[8], k_mid[8];
         smooth_advance(b, y, k1, a0, r, half, depth + 1, spent, budget, mid);
         if (*spent > budget) return;
