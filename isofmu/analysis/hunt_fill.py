@@ -28,16 +28,21 @@ def bracket(runs, k, capacity):
     return lo, y_lo, hi, y_hi
 
 
-def next_intensity(runs, capacities, hunt):
+def next_intensity(runs, capacities, hunt, ceiling=math.inf):
     """The intensity of the record's next run, or None when it is done (every limit state
-    bracketed within the tolerance, or the budget spent). ``hunt``: the HuntSettings."""
+    bracketed within the tolerance, the budget spent, or the hunt past ``ceiling``: the
+    largest intensity a record may be scaled to). ``hunt``: the HuntSettings."""
     if len(runs) >= hunt.max_runs:
         return None
     if not runs:
         return hunt.start
     brackets = [bracket(runs, k, c) for k, c in enumerate(capacities)]
     if any(b is None for b in brackets):  # hunt: the step grows with every run so far
-        return runs[-1][0] + hunt.step * hunt.growth ** (len(runs) - 1)
+        try:
+            nxt = runs[-1][0] + hunt.step * hunt.growth ** (len(runs) - 1)
+        except OverflowError:  # past 1.8e308: past any ceiling
+            return None
+        return nxt if nxt <= ceiling else None
     for lo, _, hi, _ in brackets:  # fill, the limit states in their order
         mid = 0.5 * (lo + hi)
         if hi - lo > hunt.tolerance and lo < mid < hi:

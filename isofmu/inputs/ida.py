@@ -29,7 +29,7 @@ import numpy as np
 
 from ..fmu.constants import GRAVITY as G
 from ..results.engineering import SWEEP_METRICS, unit_of
-from .ground_motion import pga_target
+from .ground_motion import MAX_ACCELERATION, pga_target
 
 KEYS = {"intensity", "period", "damping", "levels", "limit_state", "fragility", "method",
         "hunt"}
@@ -141,6 +141,11 @@ def settings(chk, table, scenario):
     return s
 
 
+#: the hunt's step grows at most this much a run (Vamvatsikos & Cornell grow it by a few tens of
+#: per cent; 10 already passes any capacity in a few runs)
+MAX_GROWTH = 10.0
+
+
 def _hunt(chk, table, where):
     at = f"{where} hunt"
     raw = chk.table(table, where, "hunt", {})
@@ -148,9 +153,9 @@ def _hunt(chk, table, where):
     start = _acceleration(chk, raw, at, "start")
     step = _acceleration(chk, raw, at, "step")
     growth = chk.number(raw, at, "growth", 1.0, positive=True)
-    if growth < 1.0:
-        raise chk.error(f"{at} growth = {growth!r}", "must be at least 1 (each hunt step "
-                        "this many times the one before)")
+    if not 1.0 <= growth <= MAX_GROWTH:
+        raise chk.error(f"{at} growth = {growth!r}", f"must be from 1 to {MAX_GROWTH:g} (each "
+                        "hunt step this many times the one before)")
     tolerance = _acceleration(chk, raw, at, "tolerance")
     max_runs = chk.integer(raw, at, "max_runs", 20, minimum=2, maximum=MAX_HUNT_RUNS)
     return HuntSettings(start, step, growth, tolerance, max_runs)
@@ -172,8 +177,13 @@ def expectation_stat(chk, where, e, scenario):
 
 
 def _acceleration(chk, table, where, key):
-    """A positive acceleration in m/s2: a number or a string with a unit ("0.4 g")."""
-    return pga_target(chk, table, where, key)[0]
+    """A positive acceleration in m/s2: a number or a string with a unit ("0.4 g"), at most
+    ground_motion.MAX_ACCELERATION (the bound every scaled record keeps)."""
+    value, at = pga_target(chk, table, where, key)
+    if value > MAX_ACCELERATION:
+        raise chk.error(at, f"must be at most {MAX_ACCELERATION:.0e} m/s2 "
+                        f"({MAX_ACCELERATION / G:.3g} g)")
+    return value
 
 
 def _levels(chk, table, where):

@@ -37,6 +37,7 @@ crashing or hanging FMU is one failed check.
 import hashlib
 import importlib.util
 import json
+import math
 import os
 import platform
 import re
@@ -319,6 +320,11 @@ def platform_folder(version):
     return f"{machine}-linux"
 
 
+#: the most steps a smoke run takes (a DefaultExperiment of 1e308 s in 1e-308 s steps would be
+#: no run at all, 1e12 steps a "hang" after the timeout)
+MAX_SMOKE_STEPS = 1e7
+
+
 def experiment(root, opts=Options()):
     """(start, stop, step, how they were chosen) of a run: the DefaultExperiment's unless
     ``opts`` gives them; without a stop time 1 s after the start, without a step 1/500 of the
@@ -347,10 +353,16 @@ def experiment(root, opts=Options()):
         said.append("no stepSize: 1/500 of the span")
     elif opts.step is not None:
         said.append("--step")
+    if not all(math.isfinite(x) for x in (start, stop, step)):
+        raise ValueError(f"start {start:g}, stop {stop:g} and step {step:g} must be finite")
     if not stop > start:
         raise ValueError(f"stop time {stop:g} is not after the start time {start:g}")
     if not step > 0:
         raise ValueError(f"step size {step:g} is not positive")
+    if (stop - start) / step > MAX_SMOKE_STEPS:  # the C host counts steps in a long
+        raise ValueError(f"{(stop - start) / step:.3g} steps of {step:g} s from {start:g} to "
+                         f"{stop:g} s: more than a smoke run takes ({MAX_SMOKE_STEPS:.0e}); "
+                         "give --stop-time/--step")
     return start, stop, step, f" ({', '.join(said)})" if said else ""
 
 

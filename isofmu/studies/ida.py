@@ -30,6 +30,7 @@ from ..analysis import fragility, hunt_fill
 from ..engine.choice import choose_engine
 from ..engine.executor import Point, compute_rounds, fingerprint
 from ..fmu.constants import GRAVITY as G
+from ..inputs.ground_motion import MAX_ACCELERATION
 from ..inputs.ida import record_intensity
 from ..inputs.motion import step_inputs
 from ..inputs.scenario import ScenarioError
@@ -51,6 +52,10 @@ def _number(v):
     return "" if v is None else repr(float(v))
 
 
+#: the stripes' scaled motions (records x levels x samples) held at once: 2 values a sample
+MAX_SAMPLES = 100_000_000
+
+
 class Ida(ManyRuns):
     """An IDA (the driver's protocol)."""
 
@@ -70,6 +75,11 @@ class Ida(ManyRuns):
             raise ScenarioError(f"{scenario.path}: {total} runs ({len(scenario.cases)} case(s) "
                                 f"x {len(records)} records x {per_record} {what}): at most "
                                 f"{sweep.MAX_POINTS} per IDA")
+        samples = sum(round(r.stop_time / r.step) for r in records) * (0 if hunt else len(levels))
+        if samples > MAX_SAMPLES:  # the stripes' scaled motions are held in memory at once
+            raise ScenarioError(f"{scenario.path}: the stripes' scaled records hold {samples} "
+                                f"samples ({len(records)} records x {len(levels)} levels): at "
+                                f"most {MAX_SAMPLES} (about 1.6 GB); fewer levels or records")
         self.intensities = []
         for rec in records:
             im = record_intensity(s, rec.motion)
@@ -118,6 +128,8 @@ class Ida(ManyRuns):
                          sweep.Axis("intensity [m/s2]", [], False)]
         fp_axes = self.log_axes + [
             sweep.Axis("hunt", [h.start, h.step, h.growth, h.tolerance, h.max_runs], False),
+            # the intensity measure and each record's value of it decide every scale factor
+            sweep.Axis("IM", [s.intensity, s.period, s.damping, *self.intensities], False),
             sweep.Axis("limit states", [[ls.output, ls.capacity] for ls in s.limit_states],
                        False)]
         tracks = [Point(k, scenario.cases[c].name, (scenario.suite[r].name,),
@@ -141,6 +153,11 @@ class Ida(ManyRuns):
         scenario, s, o = self.scenario, self.settings, self.options
         caps = [ls.capacity for ls in s.limit_states]
         self.runs = {t: [] for t in self.tracks}   # (intensity, [peak per limit state])
+        # a record is scaled no further than its PGA reaching MAX_ACCELERATION (the bound of
+        # every scaled record: beyond it the hunt of a limit state never reached ends)
+        ceilings = [MAX_ACCELERATION * im /  # the values, not a first-order hold's slopes
+                    max(float(np.max(np.abs(np.reshape(a, (len(a), -1))[:, 0]))), 1e-300)
+                    for (a, _), im in zip(self.inputs, self.intensities)]
         self.point_track = {}
         pending = []
 
@@ -152,7 +169,7 @@ class Ida(ManyRuns):
             pending.clear()
             motions = []
             for t in self.tracks:
-                im = hunt_fill.next_intensity(self.runs[t], caps, s.hunt)
+                im = hunt_fill.next_intensity(self.runs[t], caps, s.hunt, ceilings[t[1]])
                 if im is None:
                     continue
                 c, r = t

@@ -83,17 +83,19 @@ for seed in sys.argv[2:]:
 """
 
 
-@pytest.mark.parametrize("target", ["records", "scenario"])
+#: the targets whose fuzzer found something (the records fuzzer has found nothing yet)
+FOUND = ["scenario"]
+
+
+@pytest.mark.parametrize("target", FOUND)
 def test_what_the_fuzzers_found_stays_fixed(tmp_path, target):
     """regressions_python/<target>-*: the inputs the fuzzers failed on, replayed (scenario-
     tilde-user-glob.toml: "~records/..." raised pathlib's RuntimeError, a traceback; its
     one-line answer is held in tests/inputs/test_records.py)."""
     found = sorted((HERE / "regressions_python").glob(f"{target}-*"))
-    if target == "scenario":
-        assert found  # (the records fuzzer has found nothing yet)
-    if found:
-        run = _fuzz(tmp_path, target, *map(str, found))
-        assert run.returncode == 0, run.stderr[-3000:]
+    assert found
+    run = _fuzz(tmp_path, target, *map(str, found))
+    assert run.returncode == 0, run.stderr[-3000:]
 
 
 @pytest.mark.parametrize("target", ["records", "scenario"])

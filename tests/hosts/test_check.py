@@ -557,3 +557,20 @@ def test_a_skipped_tool_says_why(fmus, monkeypatch, tmp_path):
                       ("C smoke run CS", "gcc")):
         assert by_name[name].status == "skipped" and why in by_name[name].detail, by_name[name]
     assert chk.exit_code(results) == 0 and chk.exit_code(results, strict=True) == 1
+
+
+@pytest.mark.parametrize("attrs,words", [
+    ('startTime="0" stopTime="1e308" stepSize="1e-308"', "more than a smoke run takes"),
+    ('startTime="0" stopTime="1e6" stepSize="1e-6"', "1e+12 steps of 1e-06 s"),
+    ('startTime="0" stopTime="inf" stepSize="0.01"', "must be finite"),
+    ('startTime="0" stopTime="nan" stepSize="0.01"', "must be finite"),
+])
+def test_a_default_experiment_no_smoke_run_can_cover_fails_with_the_reason(attrs, words):
+    """Before: 1e308 s in 1e-308 s steps made the C host's step count undefined (a cast of
+    inf: one step, passed); 1e12 steps ran into the timeout and read as a hang. Now the
+    smoke run fails at once saying why (--stop-time/--step choose another)."""
+    root = ET.fromstring(f"<fmiModelDescription><DefaultExperiment {attrs}/>"
+                         "</fmiModelDescription>")
+    with pytest.raises(ValueError, match=re.escape(words)):
+        chk.experiment(root)
+    assert chk.experiment(root, chk.Options(stop_time=1.0, step=0.01))[:3] == (0.0, 1.0, 0.01)

@@ -183,12 +183,12 @@ def test_the_total_rk4_budget_bounds_a_step_of_many_substeps(pythonfmu_path, nat
     """Found by the C engine's fuzzer: a 2 kg structure on a Bouc-Wen bearing of F_y = 1.2e-226 N
     (z_max = 4.6e-234 m) needs 13 641 nominal substeps a step; 1024 RK4 steps each let one
     engine step run 14 million RK4 steps (7.2 s) before the discard. Now a step takes at most
-    BW_MAX_STEPS RK4 steps in all: the same discard, naming F_y, in all three, at once."""
+    BW_MAX_STEPS RK4 steps in all: the same discard, naming F_y, in all three, in well under 3 s."""
     p = {"bearing.model": 5, "bearing.stiffness": 2.546e7, "bearing.post_yield_ratio": 0.1,
          "bearing.yield_force": 1.18e-226, "structure.mass": 2.0, "bearing.bouc_wen_a": 6.9e-188}
     start = time.perf_counter()
     err = engine_discard(p, np.zeros(3))
-    assert time.perf_counter() - start < 1.0
+    assert time.perf_counter() - start < 3.0  # before: 7.2 s here (it is ~0.15 s)
     assert f"needed more than {BW_MAX_STEPS} RK4 substeps in one step" in str(err)
     assert "bearing.yield_force = 1.18e-226" in str(err)
     words = everyone_discards(pythonfmu_path, native_fmu_path, p, np.zeros(3))

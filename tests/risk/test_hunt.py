@@ -203,7 +203,12 @@ BAD = [
     ('[ida]\nmethod = "hunt"\nintensity = "PGA"\n[[ida.limit_state]]\n'
      'output = "base.displacement"\ncapacity = 0.1\n', 'missing required key "hunt"'),
     (ida_table(start='"0.1 g"', step='"0.1 g"'), 'missing required key "tolerance"'),
-    (ida_table(**GOOD, growth=0.5), "[ida] hunt growth = 0.5: must be at least 1"),
+    (ida_table(**GOOD, growth=0.5), "[ida] hunt growth = 0.5: must be from 1 to 10"),
+    # before: accepted; growth ** runs overflowed (a traceback) past 1.8e308
+    (ida_table(**GOOD, growth=1e10), "[ida] hunt growth = 10000000000.0: must be from 1 to 10"),
+    # before: accepted, far beyond the 1e6 m/s2 any scaled record is held to
+    (ida_table(start='"2e6 m/s2"', step='"0.1 g"', tolerance='"0.01 g"'),
+     "must be at most 1e+06 m/s2"),
     (ida_table(**GOOD, max_runs=1), "[ida] hunt max_runs = 1"),
     (ida_table(**GOOD, max_runs=100000), "[ida] hunt max_runs = 100000"),
     (ida_table(**GOOD, bisect=3), 'unknown key "bisect"'),
@@ -293,3 +298,45 @@ def test_an_interrupted_hunt_on_the_batch_engine_resumes_to_the_same_results(lin
     assert s["engine"] == "batch" and s["resumed"] == 4 and s["computed_now"] == s["runs"] - 4
     assert (again / "ida.csv").read_text() == (whole / "ida.csv").read_text()
     assert s["fragility"] == first["fragility"]
+
+
+def test_the_hunt_ends_at_the_ceiling_without_overflow():
+    """hunt_fill.next_intensity: a limit state never exceeded, growth 10: the intensities are
+    start + step (1 + 10 + ... + 10^(k-1)) until the next would pass the ceiling, then None;
+    and past 1e308 (a growth the scenario refuses, called directly) None, not OverflowError."""
+    from isofmu.analysis.hunt_fill import next_intensity
+    from isofmu.inputs.ida import HuntSettings
+    h = HuntSettings(start=1.0, step=1.0, growth=10.0, tolerance=0.1, max_runs=200)
+    runs = []
+    while (im := next_intensity(runs, [math.inf], h, ceiling=1e6)) is not None:
+        runs.append((im, [0.0]))
+    assert [r[0] for r in runs] == [1.0 + sum(10.0 ** i for i in range(k)) for k in range(7)]
+    assert runs[-1][0] + 10.0 ** 6 > 1e6  # the next one would have passed the ceiling
+    wild = HuntSettings(start=1.0, step=1.0, growth=1e10, tolerance=0.1, max_runs=200)
+    runs = [(1.0, [0.0])] * 40  # growth ** 39 = 1e390
+    assert next_intensity(runs, [math.inf], wild) is None
+
+
+def test_a_resume_after_the_intensity_measure_changed_is_refused(tmp_path, monkeypatch,
+                                                                capsys):
+    """Before: the hunt's fingerprint left out the IM (its period, damping and the records'
+    values), so a --resume after [ida] period changed reused peaks run at other scale factors
+    (exit 0, wrong fits). Now the partial log is refused in one line, exit 2."""
+    from isofmu.engine import batch
+    real, calls = batch.simulate, []
+
+    def dying(*args, **kwargs):
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        calls.append(1)
+        return real(*args, **kwargs)
+    monkeypatch.setattr(batch, "simulate", dying)
+    out = tmp_path / "out"
+    assert isofmu_sweep(hunt_scenario(tmp_path, LINEAR), "--quiet", "--out", out) == 130
+    monkeypatch.undo()
+    assert (out / "ida.partial.csv").exists()
+    other = hunt_scenario(tmp_path, LINEAR, ida=HUNT.replace("period = 2.5", "period = 2.0"))
+    capsys.readouterr()
+    assert isofmu_sweep(other, "--quiet", "--resume", "--out", out) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "was written for another sweep definition" in err, err

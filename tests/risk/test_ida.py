@@ -126,6 +126,7 @@ def test_the_fragility_fits_are_scipys_on_the_runs(small_ida):
     capacity = 0.3 * G
     levels = [0.1 * G, 0.35 * G, 0.45 * G, 0.6 * G]
     assert summary["ida"]["levels_m_s2"] == pytest.approx(levels, rel=1e-15)
+    closed = 0  # fits checked against scipy's closed form (at least one: else it never ran)
     for fit in summary["fragility"]:
         mine = [r for r in rows if r[0] == fit["case"]]
         curves = {}
@@ -141,6 +142,7 @@ def test_the_fragility_fits_are_scipys_on_the_runs(small_ida):
             shape, _, scale = stats.lognorm.fit(first, floc=0.0)
             assert fit["ida"]["median_m_s2"] == pytest.approx(scale, rel=1e-9)
             assert fit["ida"]["dispersion"] == pytest.approx(shape * math.sqrt(2), rel=1e-6)
+            closed += 1
         assert "none" not in fit["msa"]  # the records' exceedances overlap at 0.35, 0.45 g
 
         def nll(v):
@@ -151,6 +153,7 @@ def test_the_fragility_fits_are_scipys_on_the_runs(small_ida):
                                 options={"xatol": 1e-12, "fatol": 1e-14, "maxiter": 20000})
         assert fit["msa"]["median_m_s2"] == pytest.approx(math.exp(res.x[0]), rel=1e-6)
         assert fit["msa"]["dispersion"] == pytest.approx(math.exp(res.x[1]), rel=1e-6)
+    assert closed >= 1
     table = read_table(out / "fragility.csv")[1]
     assert len(table) == 2 * 1 * 2  # cases x limit states x methods
 
