@@ -111,3 +111,16 @@ def test_design_and_modal_take_a_case_of_a_scenario(tmp_path, capsys):
     assert err.count("\n") == 1 and "'isolated', 'fixed base'" in err
     assert cli.main(["modal", "--case", "isolated"]) == 2
     assert "give the scenario file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("param,value", [("structure.mass", 1e-320), ("base.mass", 1e-320),
+                                         ("equipment.mass", 1e-320)])
+def test_assess_itself_refuses_an_overflowing_set(param, value):
+    """The command line meets the conditioning bound first (issue 20); analysis.design.assess,
+    called directly with a subnormal mass (k/m infinite: eq. 22.12 overflows), still answers
+    with DesignError, not an overflow."""
+    from isofmu.analysis.design import DesignError, assess
+    from isofmu.fmu.structure_interface import DEFAULTS
+    p = dict(DEFAULTS, **{param: value})
+    with pytest.raises(DesignError, match="masses or stiffnesses out of range"):
+        assess(p)
