@@ -154,6 +154,22 @@ def test_fmpy_ssp_matches_the_scenario_runner(ssp, scenario_run, ground_input,
         assert abs(np.max(np.abs(y)) - peak["peak"]) <= 1e-3 * peak["peak"]
 
 
+def assert_as_isofmu_run(got, rows, summary, ground_input):
+    """A host's system run is isofmu run's isolated case: its times, every output to RTOL of
+    its peak, the source's input to 1e-12 of the PGA, each peak at its time."""
+    assert np.allclose(got["time"], rows[:, 0], rtol=0, atol=1e-12)  # t_0 .. t_N
+    errors = agreement(got, rows)
+    assert max(errors.values()) <= RTOL, errors
+    g = got[f"{system.SOURCE}.ground_acceleration"]
+    assert np.max(np.abs(g[:-1] - ground_input)) <= 1e-12 * HANDBOOK_PGA
+    for name in OUTPUTS:
+        y = got[f"{system.STRUCTURE}.{name}"]
+        peak = summary["cases"]["isolated"]["peaks"][name]
+        i = int(np.argmax(np.abs(y)))
+        assert abs(abs(y[i]) - peak["peak"]) <= RTOL * peak["peak"]
+        assert got["time"][i] == pytest.approx(peak["time_s"], abs=1e-9)
+
+
 def test_libcosim_ssp_matches_the_scenario_runner(ssp, scenario_run, ground_input, capfd):
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     log_output_level(CosimLogLevel.WARNING)
@@ -166,17 +182,7 @@ def test_libcosim_ssp_matches_the_scenario_runner(ssp, scenario_run, ground_inpu
     assert finals == {"ground.scale": HANDBOOK_PGA / 3.417,
                       "ground.peak_ground_acceleration": HANDBOOK_PGA,
                       "building.bearing.stiffness": TABLE_22_2["bearing.stiffness"]}
-    assert np.allclose(got["time"], rows[:, 0], rtol=0, atol=1e-12)  # t_0 .. t_N
-    errors = agreement(got, rows)
-    assert max(errors.values()) <= RTOL, errors
-    g = got[f"{system.SOURCE}.ground_acceleration"]
-    assert np.max(np.abs(g[:-1] - ground_input)) <= 1e-12 * HANDBOOK_PGA
-    for name in OUTPUTS:
-        y = got[f"{system.STRUCTURE}.{name}"]
-        peak = summary["cases"]["isolated"]["peaks"][name]
-        i = int(np.argmax(np.abs(y)))
-        assert abs(abs(y[i]) - peak["peak"]) <= RTOL * peak["peak"]
-        assert got["time"][i] == pytest.approx(peak["time_s"], abs=1e-9)
+    assert_as_isofmu_run(got, rows, summary, ground_input)
 
 
 # -- the native structure FMU in the system ------------------------------------------------------
@@ -278,17 +284,7 @@ def test_the_python_free_ssp_runs_as_isofmu_run(host, host_runs, scenario_run, g
         assert finals == {"ground.scale": HANDBOOK_PGA / 3.417,
                           "ground.peak_ground_acceleration": HANDBOOK_PGA,
                           "building.bearing.stiffness": TABLE_22_2["bearing.stiffness"]}
-    assert np.allclose(got["time"], rows[:, 0], rtol=0, atol=1e-12)  # t_0 .. t_N
-    errors = agreement(got, rows)
-    assert max(errors.values()) <= RTOL, errors
-    g = got[f"{system.SOURCE}.ground_acceleration"]
-    assert np.max(np.abs(g[:-1] - ground_input)) <= 1e-12 * HANDBOOK_PGA
-    for name in OUTPUTS:
-        y = got[f"{system.STRUCTURE}.{name}"]
-        peak = summary["cases"]["isolated"]["peaks"][name]
-        i = int(np.argmax(np.abs(y)))
-        assert abs(abs(y[i]) - peak["peak"]) <= RTOL * peak["peak"]
-        assert got["time"][i] == pytest.approx(peak["time_s"], abs=1e-9)
+    assert_as_isofmu_run(got, rows, summary, ground_input)
 
 
 def test_the_three_hosts_agree_bit_for_bit(host_runs, python_free_ssp):
