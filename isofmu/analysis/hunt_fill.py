@@ -11,8 +11,15 @@ import math
 
 
 def exceeds(peak, capacity):
-    """The exceedance test the stripes use too (isofmu.studies.ida)."""
+    """The exceedance test of every IDA (the stripes' too, isofmu.studies.ida; elementwise on
+    arrays): reaching the capacity exceeds it."""
     return peak >= capacity
+
+
+def crossing(lo, y_lo, hi, y_hi, capacity):
+    """Where the IDA curve, linear from (lo, y_lo) to (hi, y_hi), reaches ``capacity``: the
+    first exceedance between a run below it and one at or above it (hunt brackets, stripes)."""
+    return hi if y_hi == y_lo else lo + (capacity - y_lo) * (hi - lo) / (y_hi - y_lo)
 
 
 def bracket(runs, k, capacity):
@@ -57,5 +64,4 @@ def first_exceedance(runs, k, capacity):
     b = bracket(runs, k, capacity)
     if b is None:
         return math.nan
-    lo, y_lo, hi, y_hi = b
-    return hi if y_hi == y_lo else lo + (capacity - y_lo) * (hi - lo) / (y_hi - y_lo)
+    return crossing(*b, capacity)

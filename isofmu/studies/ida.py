@@ -237,7 +237,7 @@ class Ida(ManyRuns):
                     exceed = None
                 else:
                     edp = self.peaks_of(peaks, case.name, ls.output)
-                    exceed = edp >= ls.capacity
+                    exceed = hunt_fill.exceeds(edp, ls.capacity)
                     first = first_exceedances(levels, edp, ls.capacity)
                     n = len(edp)
 
@@ -389,13 +389,11 @@ def first_exceedances(levels, edp, capacity):
     im = np.concatenate([[0.0], levels])
     for r, row in enumerate(edp):
         y = np.concatenate([[0.0], row])
-        hit = np.nonzero(row >= capacity)[0]
+        hit = np.nonzero(hunt_fill.exceeds(row, capacity))[0]
         if not len(hit):
             continue
         k = hit[0] + 1
-        y0, y1 = y[k - 1], y[k]
-        out[r] = im[k] if y1 == y0 else im[k - 1] + (capacity - y0) * (im[k] - im[k - 1]) / (
-            y1 - y0)
+        out[r] = hunt_fill.crossing(im[k - 1], y[k - 1], im[k], y[k], capacity)
     return out
 
 
