@@ -308,11 +308,8 @@ def compute_rounds(partial, fp, header, next_round, fmu, outputs, workers, sched
     t0 = time.perf_counter()
     try:
         with open(partial, "a", encoding="utf-8", newline="") as log:
-            def on_result(index, v):
-                values[index] = v
-                log.write(_partial_line(by_index[index], v))
-                log.flush()
-                progress(1)
+            by_index = {}
+            on_result = _logging(log, by_index, values, progress)
             while (plan := next_round(values)) is not None:
                 points, motions = plan
                 todo = []
@@ -325,7 +322,8 @@ def compute_rounds(partial, fp, header, next_round, fmu, outputs, workers, sched
                         todo.append(p)
                 if not todo:
                     continue
-                by_index = {p.index: p for p in todo}
+                by_index.clear()
+                by_index.update((p.index, p) for p in todo)
                 n = min(workers or os.cpu_count() or 1, MAX_WORKERS, len(todo))
                 used = max(used, n)
                 _execute(todo, fmu, motions, outputs, n, scheduler, client, on_result,
@@ -377,17 +375,24 @@ def executor_name(scheduler, client, workers, engine="fmu"):
     return f"{workers} local process(es)"
 
 
+def _logging(log, points, store, progress):
+    """The callback of a finished point: its values into ``store``, its row into the partial
+    ``log`` at once (flushed: an interruption keeps it for --resume), one step of progress;
+    ``points[index]`` is the point."""
+    def on_result(index, values):
+        store[index] = values
+        log.write(_partial_line(points[index], values))
+        log.flush()
+        progress(1)
+    return on_result
+
+
 def _compute_logged(partial, points, peaks, execute, progress):
     """Fill ``peaks`` by ``execute(on_result)``, appending every finished point to the partial
     log at once (flushed), so an interruption keeps it for --resume."""
     progress(len(peaks))
     with open(partial, "a", encoding="utf-8", newline="") as log:
-        def on_result(index, values):
-            peaks[index] = values
-            log.write(_partial_line(points[index], values))
-            log.flush()
-            progress(1)
         try:
-            execute(on_result)
+            execute(_logging(log, points, peaks, progress))
         finally:
             progress.close()

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from ..analysis import codes
 from ..fmu import laws
 from ..fmu.constants import GRAVITY as G
-from .ground_motion import find_file, pga_target, search_folders
+from .ground_motion import find_file, pga_target, require_suite_to_scale, search_folders
 
 KEYS = {"code", "spectrum", "scaling", "bounding", "clearance", "equipment"}
 CODES = ("asce7-16", "ec8")
@@ -89,13 +89,7 @@ def settings(chk, table, scenario):
     if not isinstance(table, dict):
         raise chk.error(where, "must be a table")
     chk.keys(table, where, KEYS, required=("code", "spectrum"))
-    if scenario.suite is None:
-        raise chk.error(where, "a design study scales a record suite: give [ground_motion] "
-                        'records = ["..."] (e.g. records/suite_kt/*.csv)')
-    scaling_key = next(iter(scenario.motion_info.get("scaling", {})), None)
-    if scaling_key:
-        raise chk.error(f"[ground_motion] {scaling_key}", "a [design] study scales the records "
-                        "itself (its [design] scaling); remove it")
+    require_suite_to_scale(chk, where, scenario, "a design study", "its [design] scaling")
     if scenario.sweep is not None:
         raise chk.error("[sweep]", "a [design] study runs its own cases (nominal, lower and "
                         "upper bound); remove [sweep]")

@@ -581,3 +581,15 @@ def _sampled_for(chk, sim, rec, step, info, whose=""):
                          "pga_m_s2": resampled.pga}
     info["notes"] = list(resampled.notes)
     return resampled
+
+
+def require_suite_to_scale(chk, where, scenario, study, scaler):
+    """A study that scales a record suite itself ([design], [ida]): the scenario must give the
+    suite, unscaled. ``study`` names it in the messages ("an IDA"), ``scaler`` what scales."""
+    if scenario.suite is None:
+        raise chk.error(where, f"{study} scales a record suite: give [ground_motion] records = "
+                        '["..."] (e.g. records/suite_kt/*.csv)')
+    scaling_key = next(iter(scenario.motion_info.get("scaling", {})), None)
+    if scaling_key:
+        raise chk.error(f"[ground_motion] {scaling_key}", f"{study} scales the records itself "
+                        f"({scaler}); remove it")

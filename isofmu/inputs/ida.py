@@ -29,7 +29,7 @@ import numpy as np
 
 from ..fmu.constants import GRAVITY as G
 from ..results.engineering import SWEEP_METRICS, unit_of
-from .ground_motion import MAX_ACCELERATION, pga_target
+from .ground_motion import MAX_ACCELERATION, pga_target, require_suite_to_scale
 
 KEYS = {"intensity", "period", "damping", "levels", "limit_state", "fragility", "method",
         "hunt"}
@@ -98,13 +98,7 @@ def settings(chk, table, scenario):
     other = "hunt" if method == "stripes" else "levels"
     if other in table:
         raise chk.error(f"{where} {other}", f'is not for method = "{method}"; remove it')
-    if scenario.suite is None:
-        raise chk.error(where, "an IDA scales a record suite: give [ground_motion] records = "
-                        '["..."] (e.g. records/suite_kt/*.csv)')
-    scaling_key = next(iter(scenario.motion_info.get("scaling", {})), None)
-    if scaling_key:
-        raise chk.error(f"[ground_motion] {scaling_key}", "an IDA scales the records itself "
-                        "(its [ida] levels); remove it")
+    require_suite_to_scale(chk, where, scenario, "an IDA", "its [ida] levels")
     for other in ("sweep", "design"):
         if getattr(scenario, other, None) is not None:
             raise chk.error(f"[{other}]", "an [ida] study runs its own stripes; remove "

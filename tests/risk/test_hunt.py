@@ -14,11 +14,10 @@ import pytest
 from helpers import (ROOT, SCENARIOS, interrupt_after, isofmu_run, isofmu_sweep, read_table,
                      summary_of, write_scenario)
 from scipy import stats
-from test_ida import psa_by_lsim
+from test_ida import RECORDS, psa_by_lsim
 
 from isofmu.fmu.constants import GRAVITY as G
 
-RECORDS = [ROOT / "records" / "suite_kt" / f"kt_0{k}.csv" for k in (2, 5)]
 OUTPUTS = ("equipment.acceleration", "base.displacement")
 SIMULATION = """
 [simulation]
